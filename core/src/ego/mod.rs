@@ -1,0 +1,4 @@
+//! The ego vehicle's models: its energy use and its sensors.
+
+pub mod energy;
+pub mod sensors;

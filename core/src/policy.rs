@@ -1,0 +1,32 @@
+//! The one interface every ego driver implements: IDM, GBTPA, and the hybrid agent around
+//! any action source, so evaluation, training and the page treat them alike.
+
+use crate::world::{EgoCommand, World};
+
+/// A driver of the ego.
+pub trait Policy {
+    /// Short name used in tables and file names (`idm`, `graph`, `hrl`).
+    fn name(&self) -> &'static str;
+
+    /// The ego's command for the next physics step. Called once per physics step while the
+    /// ego is on the road; a policy that decides less often holds its last decision.
+    fn act(&mut self, world: &World) -> EgoCommand;
+}
+
+/// Runs one episode: steps `world` with `policy` driving the ego until the ego's run ends
+/// (exit, collision or time limit), calling `observe` after every step.
+pub fn run_episode(world: &mut World, policy: &mut dyn Policy, mut observe: impl FnMut(&World)) {
+    let entry = world.ego_entry_step().unwrap_or(0);
+    while world.ego_run().is_none_or(|r| !r.done()) {
+        let cmd = if world.step_count() >= entry && world.ego_vehicle().is_some() {
+            policy.act(world)
+        } else {
+            EgoCommand::default()
+        };
+        world.step(&cmd);
+        observe(world);
+        if world.ego_entry_step().is_none() {
+            break;
+        }
+    }
+}

@@ -1,0 +1,146 @@
+//! The ego's command interface and its run record (the per-run metrics).
+
+use super::{DT, STOPPED, Side};
+use crate::config::WorldConfig;
+use crate::ego::energy::{EnergyParams, step_energy};
+
+/// What the ego's driver asks for in one physics step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EgoCommand {
+    /// Longitudinal acceleration, m/s^2 (clamped to the ego's limits).
+    pub accel: f64,
+    /// Start a lane change this step (ignored during one, or toward no lane).
+    pub lane_change: Option<Side>,
+    /// Emergency brake at the EB deceleration, overriding everything.
+    pub emergency: bool,
+}
+
+/// Where the ego's episode stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EgoStatus {
+    Running,
+    /// Passed the exit (terminated).
+    Exited,
+    /// Hit another vehicle (terminated).
+    Collided,
+    /// Ran past the time limit (truncated).
+    TimedOut,
+}
+
+/// The ego's run so far.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EgoRun {
+    pub entry_step: u64,
+    pub entry_speed: f64,
+    /// Physics steps since entry.
+    pub steps: u64,
+    pub energy_truncated_j: f64,
+    pub energy_regen_j: f64,
+    pub distance: f64,
+    pub stops: u32,
+    stopped: bool,
+    pub lane_changes: u32,
+    pub collisions: u32,
+    pub red_light_entries: u32,
+    /// Seconds from entry to the exit, interpolated within the crossing step.
+    pub travel_time: Option<f64>,
+    pub status: EgoStatus,
+    energy: EnergyParams,
+    exit: f64,
+    time_limit: f64,
+}
+
+/// The per-run metrics of the spec's Measurement section.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunMetrics {
+    pub energy_kj: f64,
+    pub energy_regen_kj: f64,
+    /// Entry to exit, s; the time driven so far when the run did not complete.
+    pub travel_time_s: f64,
+    pub stops: u32,
+    pub lane_changes: u32,
+    pub collisions: u32,
+    pub red_light_violations: u32,
+    pub completed: bool,
+}
+
+impl EgoRun {
+    pub(super) fn new(entry_step: u64, entry_speed: f64, cfg: &WorldConfig) -> Self {
+        Self {
+            entry_step,
+            entry_speed,
+            steps: 0,
+            energy_truncated_j: 0.0,
+            energy_regen_j: 0.0,
+            distance: 0.0,
+            stops: 0,
+            stopped: entry_speed < STOPPED,
+            lane_changes: 0,
+            collisions: 0,
+            red_light_entries: 0,
+            travel_time: None,
+            status: EgoStatus::Running,
+            energy: cfg.energy,
+            exit: cfg.road.exit,
+            time_limit: cfg.ego.time_limit,
+        }
+    }
+
+    /// Books one physics step: (x0, v0) before, (x, v) after, `a` applied.
+    pub(super) fn record_step(&mut self, x0: f64, v0: f64, x: f64, v: f64, a: f64, red: bool) {
+        if self.status != EgoStatus::Running {
+            return;
+        }
+        let e = step_energy(&self.energy, v0, a, DT);
+        self.energy_truncated_j += e.truncated;
+        self.energy_regen_j += e.regen;
+        self.distance += x - x0;
+        self.red_light_entries += u32::from(red);
+        let now_stopped = v < STOPPED;
+        if now_stopped && !self.stopped {
+            self.stops += 1;
+        }
+        self.stopped = now_stopped;
+        if x0 < self.exit && x >= self.exit {
+            let frac = (self.exit - x0) / (x - x0);
+            self.travel_time = Some((self.steps as f64 + frac) * DT);
+            self.status = EgoStatus::Exited;
+        }
+        self.steps += 1;
+        if self.status == EgoStatus::Running && self.steps as f64 * DT >= self.time_limit - 1e-9 {
+            self.status = EgoStatus::TimedOut;
+        }
+    }
+
+    pub(super) fn collide(&mut self) {
+        self.collisions += 1;
+        if self.status == EgoStatus::Running {
+            self.status = EgoStatus::Collided;
+        }
+    }
+
+    pub fn terminated(&self) -> bool {
+        matches!(self.status, EgoStatus::Exited | EgoStatus::Collided)
+    }
+
+    pub fn truncated(&self) -> bool {
+        self.status == EgoStatus::TimedOut
+    }
+
+    pub fn done(&self) -> bool {
+        self.status != EgoStatus::Running
+    }
+
+    pub fn metrics(&self) -> RunMetrics {
+        RunMetrics {
+            energy_kj: self.energy_truncated_j / 1000.0,
+            energy_regen_kj: self.energy_regen_j / 1000.0,
+            travel_time_s: self.travel_time.unwrap_or(self.steps as f64 * DT),
+            stops: self.stops,
+            lane_changes: self.lane_changes,
+            collisions: self.collisions,
+            red_light_violations: self.red_light_entries,
+            completed: self.status == EgoStatus::Exited,
+        }
+    }
+}

@@ -1,0 +1,44 @@
+//! `ecodrive`: the command line of the ecodrive project.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cmd;
+mod io;
+
+#[derive(Parser)]
+#[command(
+    name = "ecodrive",
+    version,
+    about = "Eco-driving at a signalized intersection: simulate, measure, compare."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the world (and the ego, given a scenario) and write its trajectory as CSV.
+    Simulate(cmd::simulate::Args),
+    /// Energy of a speed trace (CSV rows `t,v`) under VT-CPEM for the 2013 Leaf.
+    Energy(cmd::energy::Args),
+}
+
+fn run() -> anyhow::Result<()> {
+    match Cli::parse().command {
+        Command::Simulate(args) => cmd::simulate::run(args),
+        Command::Energy(args) => cmd::energy::run(args),
+    }
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
