@@ -1,7 +1,11 @@
 //! Bit-exact fingerprints: FNV-1a over the bits of every value fed in. Used by the
 //! determinism tests natively and in wasm, and by `ecodrive simulate --digest`.
 
-use crate::world::World;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::policy::{Policy, run_episode};
+use crate::{Result, Scenario, World, WorldConfig};
 
 /// A running 64-bit FNV-1a hash.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -35,8 +39,9 @@ impl Digest {
 
     /// Feeds one trajectory row per vehicle: the same fields as the trajectory CSV
     /// (`t,id,kind,lane,x,y,v,a,phase`), as bits.
-    pub fn world_rows(&mut self, world: &World, phase_of_step: crate::world::Phase) {
+    pub fn world_rows(&mut self, world: &World) {
         let t = world.time();
+        let phase_of_step = world.last_phase();
         let lane_width = world.road().lane_width;
         for v in world.vehicles() {
             self.f64(t);
@@ -50,4 +55,22 @@ impl Digest {
             self.bytes(phase_of_step.name().as_bytes());
         }
     }
+}
+
+/// The digest of a whole scenario run (every vehicle, every step, until the ego's run ends)
+/// with traffic seed `seed` (ChaCha8). The determinism tests compare it natively and in wasm.
+pub fn scenario_digest(
+    cfg: &WorldConfig,
+    scenario: Scenario,
+    seed: u64,
+    policy: &mut dyn Policy,
+) -> Result<Digest> {
+    let mut world = World::new(
+        cfg,
+        Some(scenario.entry()),
+        &mut ChaCha8Rng::seed_from_u64(seed),
+    )?;
+    let mut digest = Digest::default();
+    run_episode(&mut world, policy, |w| digest.world_rows(w));
+    Ok(digest)
 }

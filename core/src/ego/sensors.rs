@@ -170,3 +170,111 @@ impl Perception {
         std::array::from_fn(|k| (raw[k] as f32 + OBS_OFFSETS[k]) / OBS_SCALES[k])
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::config::{InitialVehicle, WorldConfig};
+
+    /// A world with vehicle id 1 (the "sensor carrier") at (lane, x, v) and others around.
+    fn scene(me: (usize, f64, f64), others: &[(usize, f64, f64)]) -> (World, usize) {
+        let mut cfg = WorldConfig::default();
+        cfg.traffic.demand = vec![0.0; 5];
+        for &(lane, x, v) in std::iter::once(&me).chain(others) {
+            cfg.initial.push(InitialVehicle {
+                kind: "C".into(),
+                lane,
+                x,
+                v,
+                lane_changes: false,
+            });
+        }
+        let w = World::new(&cfg, None, &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
+        let i = w.vehicles().iter().position(|v| v.id == 1).unwrap();
+        (w, i)
+    }
+
+    #[test]
+    fn front_radar_sees_the_nearest_vehicle_ahead_within_range() {
+        let (w, i) = scene(
+            (2, 100.0, 10.0),
+            &[(2, 124.5, 5.0), (2, 160.0, 1.0), (1, 110.0, 3.0)],
+        );
+        let r = radar(&w, i);
+        assert_eq!((r.d_f, r.v_f), (20.0, 5.0));
+        let (w, i) = scene((2, 100.0, 10.0), &[(2, 205.0, 5.0)]);
+        let r = radar(&w, i);
+        assert_eq!((r.d_f, r.v_f), (RADAR_RANGE, w.road().speed_limit));
+    }
+
+    #[test]
+    fn side_radars_measure_bumper_gaps_and_missing_lanes() {
+        let (w, i) = scene((0, 100.0, 10.0), &[(1, 102.0, 5.0), (1, 150.0, 5.0)]);
+        let r = radar(&w, i);
+        assert!(!r.has_left && r.d_l == RADAR_RANGE);
+        assert!(
+            r.has_right && r.d_r == 0.0,
+            "overlapping gives 0, got {}",
+            r.d_r
+        );
+        let (w, i) = scene((2, 100.0, 10.0), &[(1, 114.5, 5.0), (3, 80.0, 5.0)]);
+        let r = radar(&w, i);
+        assert_eq!((r.d_l, r.d_r), (10.0, 15.5));
+    }
+
+    #[test]
+    fn warnings_follow_their_thresholds() {
+        // v = 10, v_f = 4: W_d = 3 + 36 / 6 = 9 m.
+        assert_eq!(forward_warning_distance(10.0, 4.0), 9.0);
+        assert_eq!(forward_warning_distance(4.0, 10.0), 3.0);
+        let base = Radar {
+            d_f: 9.0,
+            v_f: 4.0,
+            d_l: 2.0,
+            d_r: 2.1,
+            has_left: true,
+            has_right: true,
+        };
+        let w = warnings(&base, 10.0, false);
+        assert!(w.w_f && w.w_l && !w.w_r && !w.w_c);
+        let w = warnings(&Radar { d_f: 9.01, ..base }, 10.0, true);
+        assert!(!w.w_f && w.w_c);
+        let no_lane = Radar {
+            d_l: 0.0,
+            has_left: false,
+            ..base
+        };
+        assert!(!warnings(&no_lane, 10.0, false).w_l);
+    }
+
+    #[test]
+    fn observation_vector_is_scaled_to_about_unit_range() {
+        let p = Perception {
+            phase: Phase::Red,
+            remaining: 41.0,
+            radar: Radar {
+                d_f: 100.0,
+                v_f: 13.889,
+                d_l: 100.0,
+                d_r: 100.0,
+                has_left: true,
+                has_right: true,
+            },
+            warnings: Warnings::default(),
+            d_r: 510.0,
+            v: 13.889,
+            a: 3.0,
+            lane: 4,
+        };
+        let v = p.vector();
+        assert_eq!(v.len(), OBS_LEN);
+        assert_eq!(&v[..3], &[0.0, 0.0, 1.0]);
+        for (k, x) in v.iter().enumerate() {
+            assert!((0.0..=1.0 + 1e-6).contains(x), "{} = {x}", OBS_NAMES[k]);
+        }
+        assert_eq!(Perception { a: -5.0, ..p }.vector()[11], 0.0);
+    }
+}

@@ -159,6 +159,10 @@ impl World {
     pub fn time(&self) -> f64 {
         self.step as f64 * DT
     }
+    /// The phase during the step just done (the one trajectories record).
+    pub fn last_phase(&self) -> Phase {
+        self.signal.phase(self.step.saturating_sub(1))
+    }
     /// The signal during the next step.
     pub fn spat(&self) -> Spat {
         self.signal.spat(self.step)

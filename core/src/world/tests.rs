@@ -1,1 +1,286 @@
-//! World tests.
+//! World tests on hand-made situations (no random arrivals).
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use super::*;
+use crate::config::InitialVehicle;
+
+fn empty_road() -> WorldConfig {
+    let mut cfg = WorldConfig::default();
+    cfg.traffic.demand = vec![0.0; 5];
+    cfg
+}
+
+fn place(cfg: &mut WorldConfig, kind: &str, lane: usize, x: f64, v: f64, lane_changes: bool) {
+    cfg.initial.push(InitialVehicle {
+        kind: kind.into(),
+        lane,
+        x,
+        v,
+        lane_changes,
+    });
+}
+
+fn world(cfg: &WorldConfig, seed: u64) -> World {
+    World::new(cfg, None, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap()
+}
+
+fn run(w: &mut World, seconds: f64) {
+    for _ in 0..(seconds / DT).round() as usize {
+        w.step(&EgoCommand::default());
+    }
+}
+
+fn by_id(w: &World, id: u32) -> &Vehicle {
+    w.vehicles().iter().find(|v| v.id == id).unwrap()
+}
+
+#[test]
+fn red_light_stops_a_vehicle_short_of_the_line() {
+    let mut cfg = empty_road();
+    // Signal offset 0: green until 20 s. A type-D vehicle 300 m out reaches the line in red.
+    place(&mut cfg, "D", 1, 200.0, 9.72, false);
+    let mut w = world(&cfg, 1);
+    run(&mut w, 60.0);
+    let v = by_id(&w, 1);
+    assert!(v.v < 0.01, "still moving at {}", v.v);
+    assert!(v.x < 510.0 && v.x > 500.0, "stopped at {}", v.x);
+    assert_eq!(w.red_light_entries(), 0);
+    // Green at 64 s: it goes and leaves.
+    run(&mut w, 30.0);
+    assert!(w.vehicles().is_empty());
+    assert_eq!(w.red_light_entries(), 0);
+}
+
+#[test]
+fn yellow_dilemma_vehicle_goes_through() {
+    let mut cfg = empty_road();
+    // At 20 s (yellow) this type-A vehicle is ~5 m from the line at 13.8 m/s: it cannot stop
+    // at b = 6 (16 m needed), so it proceeds, and clears before red.
+    place(&mut cfg, "A", 0, 510.0 - 5.0 - 13.8 * 20.0, 13.8, false);
+    let mut w = world(&cfg, 1);
+    run(&mut w, 21.0);
+    assert!(by_id(&w, 1).x > 510.0);
+    assert_eq!(w.red_light_entries(), 0);
+}
+
+#[test]
+fn lane_change_needs_both_gaps() {
+    // Type A (r_lat 0.3) in lane 0 can only go right. With a blocker beside it in lane 1 it
+    // never changes; without, it eventually does, and moves at 1 m/s laterally.
+    let mut blocked = empty_road();
+    place(&mut blocked, "A", 0, 100.0, 10.0, true);
+    place(&mut blocked, "A", 1, 102.0, 10.0, false);
+    let mut w = world(&blocked, 3);
+    for _ in 0..(20.0 / DT) as usize {
+        w.step(&EgoCommand::default());
+        assert!(by_id(&w, 1).target.is_none() && by_id(&w, 1).lane == 0);
+    }
+    let mut free = empty_road();
+    place(&mut free, "A", 0, 50.0, 10.0, true);
+    let mut w = world(&free, 3);
+    let mut started = None;
+    for k in 0..(30.0 / DT) as usize {
+        w.step(&EgoCommand::default());
+        if started.is_none() && by_id(&w, 1).target == Some(1) {
+            started = Some(k);
+        }
+    }
+    let k = started.expect("never changed lanes in 30 s at r_lat = 0.3");
+    assert_eq!(k % 50, 0, "changes start on whole seconds");
+    let v = by_id(&w, 1);
+    assert!(v.lane >= 1, "lane {}", v.lane);
+}
+
+#[test]
+fn gap_acceptance_threshold_is_s0_plus_two() {
+    let mut cfg = empty_road();
+    place(&mut cfg, "C", 2, 100.0, 10.0, true);
+    place(&mut cfg, "C", 3, 100.0 + 4.5 + 3.9, 10.0, false);
+    let w = world(&cfg, 1);
+    let i = w.vehicles().iter().position(|v| v.id == 1).unwrap();
+    let gap = gaps_in_lane(w.vehicles(), i, 3, 4.5);
+    assert!((gap - 3.9).abs() < 1e-9);
+    // C's s0 = 2: a 3.9 m gap is under s0 + 2 = 4 and must be refused.
+    assert!(gap < w.idm_of(VehicleType::C).s0 + 2.0);
+}
+
+#[test]
+fn a_changing_vehicle_occupies_both_lanes() {
+    let mut cfg = empty_road();
+    place(&mut cfg, "C", 2, 100.0, 0.0, false);
+    place(&mut cfg, "C", 3, 80.0, 0.0, false);
+    let mut w = world(&cfg, 1);
+    w.vehicles[0].target = Some(3);
+    let follower = w.vehicles().iter().position(|v| v.id == 2).unwrap();
+    let (gap, _, j) = w.leader_of(follower).unwrap();
+    assert_eq!(w.vehicles()[j].id, 1);
+    assert!((gap - 15.5).abs() < 1e-9);
+}
+
+#[test]
+fn arrivals_wait_for_an_entry_gap() {
+    let mut cfg = WorldConfig::default();
+    cfg.traffic.demand = vec![0.0, 0.0, 3000.0, 0.0, 0.0];
+    let mut w = world(&cfg, 9);
+    let (mut seen, mut waited) = (0u32, false);
+    for _ in 0..(120.0 / DT) as usize {
+        w.step(&EgoCommand::default());
+        waited |= w.waiting()[2] > 0;
+        for (i, v) in w.vehicles().iter().enumerate() {
+            if v.id <= seen {
+                continue;
+            }
+            seen = v.id;
+            let Kind::Background(t) = v.kind else {
+                continue;
+            };
+            let need = w.idm_of(t).s0 + cfg.traffic.entry_margin;
+            if let Some((gap, v_lead, _)) = w.leader_of(i) {
+                // Entered one step ago at x = 0: the gap then was at least s0 + 5 m, and it
+                // entered no faster than the vehicle ahead.
+                assert!(
+                    gap + DT * (v.v - v_lead).max(0.0) >= need - 1e-9,
+                    "gap {gap}"
+                );
+            }
+        }
+    }
+    assert!(waited, "3000 veh/h must make arrivals wait");
+    assert!(seen > 30);
+}
+
+#[test]
+fn the_ego_lane_is_held_clear_before_entry() {
+    let mut cfg = WorldConfig::default();
+    cfg.traffic.demand = vec![0.0, 0.0, 2000.0, 0.0, 0.0];
+    for seed in 0..20 {
+        let entry = EgoEntry {
+            cycle_second: 10.0,
+            speed: 50.0 / 3.6,
+        };
+        let mut w = World::new(&cfg, Some(entry), &mut ChaCha8Rng::seed_from_u64(seed)).unwrap();
+        while w.ego_vehicle().is_none() {
+            w.step(&EgoCommand::default());
+        }
+        let i = w
+            .vehicles()
+            .iter()
+            .position(|v| v.kind == Kind::Ego)
+            .unwrap();
+        let need = 2.0 + 1.5 * entry.speed;
+        if let Some((gap, _, _)) = w.leader_of(i) {
+            assert!(gap >= need, "seed {seed}: gap {gap} < {need}");
+        }
+    }
+}
+
+#[test]
+fn ego_commands_are_held_to_its_limits() {
+    let mut cfg = empty_road();
+    cfg.traffic.warmup = 0.0;
+    let entry = EgoEntry {
+        cycle_second: 0.0,
+        speed: 13.0,
+    };
+    let mut w = World::new(&cfg, Some(entry), &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+    w.step(&EgoCommand {
+        accel: 9.0,
+        ..Default::default()
+    });
+    let ego = w.ego_vehicle().unwrap();
+    assert!(ego.v <= cfg.road.speed_limit + 1e-12 && ego.a <= 3.0);
+    w.step(&EgoCommand {
+        accel: -9.0,
+        ..Default::default()
+    });
+    assert!((w.ego_vehicle().unwrap().a + 3.0).abs() < 1e-12);
+    w.step(&EgoCommand {
+        accel: 1.0,
+        emergency: true,
+        ..Default::default()
+    });
+    assert!((w.ego_vehicle().unwrap().a + 5.0).abs() < 1e-12);
+    // A lane change moves at 1.75 m/s with zero acceleration, 2 s per lane.
+    w.step(&EgoCommand {
+        accel: 2.0,
+        lane_change: Some(Side::Left),
+        ..Default::default()
+    });
+    for _ in 0..99 {
+        let ego = w.ego_vehicle().unwrap();
+        assert_eq!(ego.target, Some(1));
+        w.step(&EgoCommand {
+            accel: 2.0,
+            ..Default::default()
+        });
+        assert_eq!(w.ego_vehicle().unwrap().a, 0.0);
+    }
+    let ego = w.ego_vehicle().unwrap();
+    assert_eq!((ego.lane, ego.target), (1, None));
+    assert_eq!(ego.y, 3.5 * 1.5);
+    assert_eq!(w.ego_run().unwrap().lane_changes, 1);
+}
+
+#[test]
+fn ego_collision_terminates_and_exit_completes() {
+    let mut cfg = empty_road();
+    cfg.traffic.warmup = 0.0;
+    place(&mut cfg, "F", 2, 30.0, 0.0, false);
+    let entry = EgoEntry {
+        cycle_second: 0.0,
+        speed: 13.0,
+    };
+    let mut w = World::new(&cfg, Some(entry), &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+    for _ in 0..200 {
+        w.step(&EgoCommand::default());
+    }
+    let run = w.ego_run().unwrap();
+    assert_eq!(run.status, EgoStatus::Collided);
+    assert!(run.terminated() && !run.truncated());
+    assert_eq!(run.metrics().collisions, 1);
+    assert!(!run.metrics().completed);
+
+    let mut cfg = empty_road();
+    cfg.traffic.warmup = 0.0;
+    let entry = EgoEntry {
+        cycle_second: 0.0,
+        speed: 50.0 / 3.6,
+    };
+    let mut w = World::new(&cfg, Some(entry), &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+    while !w.ego_run().is_some_and(|r| r.done()) {
+        w.step(&EgoCommand::default());
+    }
+    let m = w.ego_run().unwrap().metrics();
+    // A driverless ego cruises at the limit: 39.6 s, reaching the line at 36.7 s, in red.
+    // The world does not stop it (obeying the signal is the driver's job) but counts it.
+    assert!(
+        m.completed && (m.travel_time_s - 550.0 / (50.0 / 3.6)).abs() < 0.01,
+        "{m:?}"
+    );
+    assert_eq!(m.red_light_violations, 1);
+    let expected_kj = 3.972 * m.travel_time_s;
+    assert!(
+        (m.energy_kj - expected_kj).abs() < 0.05 * expected_kj,
+        "{m:?}"
+    );
+}
+
+#[test]
+fn time_limit_truncates() {
+    let mut cfg = empty_road();
+    cfg.traffic.warmup = 0.0;
+    cfg.ego.time_limit = 5.0;
+    let entry = EgoEntry {
+        cycle_second: 0.0,
+        speed: 0.0,
+    };
+    let mut w = World::new(&cfg, Some(entry), &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+    for _ in 0..300 {
+        w.step(&EgoCommand::default());
+    }
+    let run = w.ego_run().unwrap();
+    assert!(run.truncated() && !run.terminated());
+    assert_eq!(run.steps, 250);
+}

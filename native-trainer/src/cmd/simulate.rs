@@ -73,13 +73,13 @@ pub fn trajectory(
     let mut digest = Digest::default();
     let lane_width = cfg.road.lane_width;
     while (world.step_count() as f64) < steps && world.ego_run().is_none_or(|r| !r.done()) {
-        let phase = world.spat().phase;
         let cmd = match world.ego_vehicle() {
             Some(_) => policy.act(&world),
             None => EgoCommand::default(),
         };
         world.step(&cmd);
-        digest.world_rows(&world, phase);
+        digest.world_rows(&world);
+        let phase = world.last_phase();
         let t = world.time();
         for v in world.vehicles() {
             let id = v.id;

@@ -1,0 +1,49 @@
+# ecodrive: one target per job. `make test` is what CI runs (.ci/run).
+SHELL := /bin/bash
+.ONESHELL:
+.SHELLFLAGS := -eu -o pipefail -c
+
+CARGO ?= cargo
+WASM_BINDGEN_VERSION := $(shell awk '/^name = "wasm-bindgen"$$/{getline; gsub(/[^0-9.]/,""); print; exit}' Cargo.lock)
+EXPERIMENT_OUT ?= runs/experiment
+
+.PHONY: test deps check native wasm browser experiment bench
+
+## Everything CI checks: installs what is missing, then lint, native tests, wasm build, browser tests.
+test: deps check native wasm browser
+
+## Installs (idempotently) the wasm target, wasm-bindgen-cli at the Cargo.lock version,
+## wasm-pack, and Debian's Chromium + ChromeDriver.
+deps:
+	rustup target list --installed | grep -qx wasm32-unknown-unknown || rustup target add wasm32-unknown-unknown
+	if [[ "$$(wasm-bindgen --version 2>/dev/null)" != "wasm-bindgen $(WASM_BINDGEN_VERSION)" ]]; then
+	  # No --locked: its lock file pins a crate version the registry does not serve.
+	  $(CARGO) install wasm-bindgen-cli --version $(WASM_BINDGEN_VERSION) --force
+	fi
+	command -v wasm-pack >/dev/null || $(CARGO) install wasm-pack --locked
+	if ! command -v chromium >/dev/null || ! command -v chromedriver >/dev/null; then
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver
+	fi
+
+check:
+	$(CARGO) fmt --all -- --check
+	$(CARGO) clippy --workspace --all-targets -- -D warnings
+	$(CARGO) clippy -p ecodrive-core -p ecodrive-web --target wasm32-unknown-unknown -- -D warnings
+
+native:
+	$(CARGO) test --workspace
+
+wasm:
+	$(CARGO) build -p ecodrive-core --target wasm32-unknown-unknown --release
+
+browser:
+	cd web && wasm-pack test --headless --chrome --release
+
+## The main job: the paper's experiment (see README).
+experiment:
+	$(CARGO) build --release -p ecodrive-trainer
+	./target/release/ecodrive eval --policies idm,graph --scenarios all --seeds 1..10 --out $(EXPERIMENT_OUT)
+
+## Benchmarks (figures in docs/).
+bench:
+	$(CARGO) bench -p ecodrive-core
