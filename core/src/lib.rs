@@ -2,22 +2,22 @@
 //! the ego's sensors and energy model, and everything that drives the ego.
 //!
 //! Layers follow the folder tree: [`world`] (road, signal, traffic, integration), [`ego`]
-//! (sensors, energy), [`scenario`] (the paper's test grid) and [`digest`] (bit-exact
-//! fingerprints used by the determinism tests). No platform code lives here: the same seed
+//! (sensors, energy), [`policy`] (the driver interface), [`baselines`] (IDM, GBTPA),
+//! [`scenario`] (the paper's test grid) and [`digest`] (bit-exact fingerprints used by the
+//! determinism tests). No platform code lives here: the same seed
 //! gives the same bits natively and in wasm.
 
+pub mod baselines;
 pub mod config;
 pub mod digest;
 pub mod ego;
 pub mod error;
+pub mod policy;
 pub mod scenario;
 pub mod world;
 
 pub use config::WorldConfig;
 pub use error::{Error, Result};
+pub use policy::Policy;
 pub use scenario::Scenario;
 pub use world::World;
-pub mod baselines;
-pub mod policy;
-
-pub use policy::Policy;
