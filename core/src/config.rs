@@ -9,7 +9,7 @@ use crate::ego::energy::EnergyParams;
 use crate::error::{Error, Result};
 
 /// The whole world: road, signal, traffic, vehicle parameters, the ego, initial vehicles.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct WorldConfig {
     pub road: RoadConfig,
@@ -234,20 +234,6 @@ pub struct InitialVehicle {
 
 fn yes() -> bool {
     true
-}
-
-impl Default for WorldConfig {
-    fn default() -> Self {
-        Self {
-            road: RoadConfig::default(),
-            signal: SignalConfig::default(),
-            traffic: TrafficConfig::default(),
-            vehicles: VehicleTypes::default(),
-            ego: EgoConfig::default(),
-            energy: EnergyParams::default(),
-            initial: Vec::new(),
-        }
-    }
 }
 
 /// Checks `lo <= v <= hi` and finiteness, naming the field on failure.

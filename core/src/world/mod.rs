@@ -232,7 +232,7 @@ impl World {
         let t = self.time();
         self.spawn_ego();
         self.spawn_arrivals(t);
-        if self.step % STEPS_PER_SECOND == 0 {
+        if self.step.is_multiple_of(STEPS_PER_SECOND) {
             self.lane_change_decisions(self.step / STEPS_PER_SECOND);
         }
         let spat = self.spat();

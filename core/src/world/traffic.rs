@@ -128,7 +128,7 @@ mod tests {
         let n = lane.pending.len() as f64;
         // Poisson: mean 360 per hour, standard deviation sqrt(18000) ~ 134 over 50 h.
         assert!(
-            (n - 360.0 * hours).abs() < 4.0 * (360.0 * hours as f64).sqrt(),
+            (n - 360.0 * hours).abs() < 4.0 * (360.0 * hours).sqrt(),
             "n = {n}"
         );
         for t in VehicleType::ALL {

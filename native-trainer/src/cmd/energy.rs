@@ -39,17 +39,17 @@ pub fn parse_trace(text: &str) -> Result<Vec<(f64, f64)>> {
         if !v.is_finite() || v < 0.0 {
             bail!("line {n}: speed {v} must be finite and non-negative");
         }
-        if let Some(&(t0, _, _)) = rows.last().map(|r: &(f64, f64, usize)| r) {
-            if t <= t0 {
-                bail!("line {n}: time {t} does not increase (previous {t0})");
-            }
+        if let Some(&(t0, _)) = rows.last()
+            && t <= t0
+        {
+            bail!("line {n}: time {t} does not increase (previous {t0})");
         }
-        rows.push((t, v, n));
+        rows.push((t, v));
     }
     if rows.len() < 2 {
         bail!("the trace needs at least two samples");
     }
-    Ok(rows.into_iter().map(|(t, v, _)| (t, v)).collect())
+    Ok(rows)
 }
 
 pub fn run(args: Args) -> Result<()> {
