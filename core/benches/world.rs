@@ -29,8 +29,8 @@ fn warmed(demand: f64) -> (World, f64) {
 
 fn bench_world(c: &mut Criterion) {
     let mut group = c.benchmark_group("world_step");
-    // 360 veh/h/lane is the spec's default; 600 fills the road to about 100 vehicles.
-    for demand in [360.0, 600.0] {
+    // 360 veh/h/lane is the spec's default; 700 fills the road to about 100 vehicles.
+    for demand in [360.0, 700.0] {
         let (world, vehicles) = warmed(demand);
         eprintln!("demand {demand} veh/h/lane: {vehicles:.1} vehicles on the road");
         group.throughput(Throughput::Elements((vehicles * STEPS as f64) as u64));
