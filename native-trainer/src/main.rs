@@ -6,6 +6,8 @@ use clap::{Parser, Subcommand};
 
 mod cmd;
 mod io;
+mod paper;
+mod plot;
 
 #[derive(Parser)]
 #[command(
@@ -24,12 +26,15 @@ enum Command {
     Simulate(cmd::simulate::Args),
     /// Energy of a speed trace (CSV rows `t,v`) under VT-CPEM for the 2013 Leaf.
     Energy(cmd::energy::Args),
+    /// The paper's experiment: every (scenario, policy, seed), then tables and plots.
+    Eval(cmd::eval::Args),
 }
 
 fn run() -> anyhow::Result<()> {
     match Cli::parse().command {
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Energy(args) => cmd::energy::run(args),
+        Command::Eval(args) => cmd::eval::run(args),
     }
 }
 

@@ -1,0 +1,130 @@
+//! End-to-end: `ecodrive eval` on a small grid through the built binary.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const POLICIES: &str = "idm";
+const HEADER: &str = "policy,scenario,entry_s,speed_kph,seed,energy_kj,energy_regen_kj,\
+                      travel_time_s,stops,lane_changes,collisions,red_light_violations,completed";
+
+fn out_dir(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("eval-{name}"));
+    std::fs::remove_dir_all(&dir).ok();
+    dir
+}
+
+fn eval(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ecodrive"))
+        .arg("eval")
+        .args(args)
+        .output()
+        .expect("the ecodrive binary runs")
+}
+
+fn small_eval(out: &Path) -> Output {
+    eval(&[
+        "--policies",
+        POLICIES,
+        "--scenarios",
+        "C0S10,C40S30",
+        "--seeds",
+        "1..2",
+        "--diagrams",
+        "C40S30",
+        "--regen-report",
+        "--out",
+        out.to_str().unwrap(),
+    ])
+}
+
+#[test]
+fn small_grid_writes_runs_summary_and_plots() {
+    let out = out_dir("small");
+    let run = small_eval(&out);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+
+    let csv = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some(HEADER));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let policies: Vec<&str> = POLICIES.split(',').collect();
+    assert_eq!(rows.len(), 2 * 2 * policies.len());
+    for policy in &policies {
+        for scenario in ["C0S10", "C40S30"] {
+            for seed in ["1", "2"] {
+                let n = rows
+                    .iter()
+                    .filter(|r| r[0] == *policy && r[1] == scenario && r[4] == seed)
+                    .count();
+                assert_eq!(n, 1, "{policy} {scenario} seed {seed}");
+            }
+        }
+    }
+    for r in &rows {
+        assert_eq!(r.len(), 13, "{r:?}");
+        for value in &r[2..12] {
+            let x: f64 = value.parse().unwrap_or_else(|_| panic!("{value} in {r:?}"));
+            assert!(x.is_finite() && x >= 0.0, "{r:?}");
+        }
+        assert!(r[12] == "true" || r[12] == "false", "{r:?}");
+        let travel: f64 = r[7].parse().unwrap();
+        // 550 m at no more than 50 km/h takes at least 39.6 s.
+        assert!(travel > 39.0, "{r:?}");
+    }
+
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    for part in [
+        "## Energy (kJ",
+        "## Travel time (s)",
+        "## Average improvement",
+        "## Energy, regen accounting",
+        "## Safety and driving",
+        "| C40 | IDM |",
+        "| C40S30 |",
+    ] {
+        assert!(summary.contains(part), "summary lacks {part:?}:\n{summary}");
+    }
+    assert!(out.join("diagram_C40S30.png").is_file());
+    if policies.len() > 1 {
+        let pair = format!("{}_vs_{}", policies[1], policies[0]);
+        assert!(out.join(format!("heatmap_energy_{pair}.png")).is_file());
+        assert!(out.join(format!("heatmap_time_{pair}.png")).is_file());
+    }
+
+    // Same seeds, same bits: a second evaluation writes the same runs.csv.
+    let again = out_dir("small-again");
+    assert!(small_eval(&again).status.success());
+    assert_eq!(
+        std::fs::read_to_string(again.join("runs.csv")).unwrap(),
+        csv
+    );
+}
+
+#[test]
+fn bad_arguments_are_clear_errors() {
+    let out = out_dir("bad");
+    let out = out.to_str().unwrap();
+    for (args, says) in [
+        (vec!["--policies", "idm,magic"], "magic"),
+        (
+            vec!["--policies", "idm", "--scenarios", "C0S10,C70S10"],
+            "C70S10",
+        ),
+        (vec!["--policies", "idm", "--seeds", "5..1"], "is empty"),
+        (
+            vec!["--policies", "idm", "--diagrams", "X"],
+            "invalid scenario",
+        ),
+    ] {
+        let mut all = args.clone();
+        all.extend(["--out", out]);
+        let run = eval(&all);
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(!run.status.success(), "{args:?} succeeded");
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+    }
+}
