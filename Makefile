@@ -7,10 +7,10 @@ CARGO ?= cargo
 WASM_BINDGEN_VERSION := $(shell awk '/^name = "wasm-bindgen"$$/{getline; gsub(/[^0-9.]/,""); print; exit}' Cargo.lock)
 EXPERIMENT_OUT ?= runs/experiment
 
-.PHONY: test deps check native wasm browser experiment bench
+.PHONY: test deps check native wasm browser page pkg demo experiment bench
 
 ## Everything CI checks: installs what is missing, then lint, native tests, wasm build, browser tests.
-test: deps check native wasm browser
+test: deps check native wasm browser page
 
 ## Installs (idempotently) the wasm target, wasm-bindgen-cli at the Cargo.lock version,
 ## wasm-pack, and Debian's Chromium + ChromeDriver.
@@ -38,6 +38,23 @@ wasm:
 
 browser:
 	cd web && wasm-pack test --headless --chrome --release
+
+## The page's wasm package (release, simd128 from web/.cargo/config.toml) into www/pkg/.
+pkg:
+	wasm-pack build --target web --release --out-dir ../www/pkg web
+
+## The page test: headless Chromium runs C30S20 on www/ (screenshots in target/page/).
+page: pkg
+	command -v npm >/dev/null || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq nodejs npm)
+	cd tests/page
+	[[ -d node_modules/playwright-core ]] || npm ci --no-audit --no-fund
+	node --test page.test.mjs
+
+## The browser demo: builds the package and serves www/ (with the shipped policy) on
+## http://127.0.0.1:$(DEMO_PORT)/.
+DEMO_PORT ?= 8000
+demo: pkg
+	python3 -m http.server --bind 127.0.0.1 --directory www $(DEMO_PORT)
 
 ## The main job: the paper's experiment (see README).
 experiment:

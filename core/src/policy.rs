@@ -16,17 +16,24 @@ pub trait Policy {
 /// Runs one episode: steps `world` with `policy` driving the ego until the ego's run ends
 /// (exit, collision or time limit), calling `observe` after every step.
 pub fn run_episode(world: &mut World, policy: &mut dyn Policy, mut observe: impl FnMut(&World)) {
-    let entry = world.ego_entry_step().unwrap_or(0);
     while world.ego_run().is_none_or(|r| !r.done()) {
-        let cmd = if world.step_count() >= entry && world.ego_vehicle().is_some() {
-            policy.act(world)
-        } else {
-            EgoCommand::default()
-        };
-        world.step(&cmd);
+        step_with(world, policy);
         observe(world);
         if world.ego_entry_step().is_none() {
             break;
         }
     }
+}
+
+/// One physics step of an episode: `policy` drives the ego while it is on the road, the
+/// ego coasts on a default command otherwise. [`run_episode`] is a loop of these; the page
+/// calls it directly to run several episodes in lockstep with the same results.
+pub fn step_with(world: &mut World, policy: &mut dyn Policy) {
+    let entry = world.ego_entry_step().unwrap_or(0);
+    let cmd = if world.step_count() >= entry && world.ego_vehicle().is_some() {
+        policy.act(world)
+    } else {
+        EgoCommand::default()
+    };
+    world.step(&cmd);
 }

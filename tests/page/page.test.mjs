@@ -1,0 +1,136 @@
+// The page test: serve www/ on 127.0.0.1, load it in Debian's headless Chromium (no browser
+// download: playwright-core drives /usr/bin/chromium with the flags of web/webdriver.json),
+// run C30S20 at top speed, and check the results table, the console and the screenshot.
+// Also drives the "you" ego with the keyboard, and prints the frame rate at 1x.
+
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { createServer } from 'node:http';
+import { readFile, mkdir, access } from 'node:fs/promises';
+import { extname, join, normalize, resolve, dirname } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { chromium } from 'playwright-core';
+
+const here = dirname(fileURLToPath(import.meta.url));
+const root = resolve(here, '../..');
+const www = join(root, 'www');
+const shots = join(root, 'target', 'page');
+const TYPES = {
+  '.html': 'text/html', '.js': 'text/javascript', '.mjs': 'text/javascript', '.css': 'text/css',
+  '.wasm': 'application/wasm', '.json': 'application/json', '.png': 'image/png',
+  '.safetensors': 'application/octet-stream',
+};
+
+const exists = (p) => access(p).then(() => true, () => false);
+
+/** A static server for www/ on a free loopback port. */
+function serve() {
+  const server = createServer(async (req, res) => {
+    const path = normalize(decodeURIComponent(new URL(req.url, 'http://x').pathname));
+    const file = join(www, path.endsWith('/') ? `${path}index.html` : path);
+    if (!file.startsWith(www)) {
+      res.writeHead(403).end();
+      return;
+    }
+    try {
+      const body = await readFile(file);
+      res.writeHead(200, { 'content-type': TYPES[extname(file)] ?? 'application/octet-stream' });
+      res.end(body);
+    } catch {
+      res.writeHead(404).end('not found');
+    }
+  });
+  return new Promise((ok) => server.listen(0, '127.0.0.1', () => ok(server)));
+}
+
+async function launch() {
+  const caps = JSON.parse(await readFile(join(root, 'web', 'webdriver.json'), 'utf8'));
+  const args = caps['goog:chromeOptions'].args.filter((a) => a !== '--headless');
+  return chromium.launch({ executablePath: '/usr/bin/chromium', headless: true, args });
+}
+
+/** Opens the page and collects every console error and uncaught exception. */
+async function open(browser, url) {
+  const page = await browser.newPage({ viewport: { width: 1400, height: 1000 } });
+  const errors = [];
+  page.on('console', (m) => {
+    if (m.type() === 'error') errors.push(`console: ${m.text()} (${m.location().url})`);
+  });
+  page.on('pageerror', (e) => errors.push(`exception: ${e.message}`));
+  await page.goto(url);
+  await page.waitForFunction(() => window.ecodrive && document.getElementById('status').textContent !== 'Loading…');
+  return { page, errors };
+}
+
+test('C30S20 at top speed ends with a results table of finite numbers, no console errors', async () => {
+  if (!(await exists(join(www, 'pkg', 'ecodrive_web.js')))) {
+    assert.fail('www/pkg/ is missing: build it first (make page builds it)');
+  }
+  const shipped = await exists(join(www, 'policy', 'manifest.json'));
+  const server = await serve();
+  const browser = await launch();
+  try {
+    const url = `http://127.0.0.1:${server.address().port}/`;
+    const { page, errors } = await open(browser, url);
+    const policy = await page.evaluate(() => window.ecodrive.stats.policy);
+    assert.equal(policy, shipped ? 'loaded' : 'missing', 'the shipped policy loads');
+    await page.selectOption('#scenario', 'C30S20');
+    await page.selectOption('#speed', 'max');
+    await page.click('#play');
+    await page.waitForSelector('#results:not([hidden])', { timeout: 240_000 });
+
+    const rows = await page.$$eval('#results-table tbody tr', (trs) =>
+      trs.map((tr) => [...tr.cells].map((td) => td.textContent.trim())));
+    const labels = rows.map((r) => r[0]);
+    assert.deepEqual(labels, shipped ? ['HRL', 'Graph (GBTPA)', 'IDM'] : ['Graph (GBTPA)', 'IDM']);
+    for (const r of rows) {
+      // Energy, energy regen, travel time, stops, lane changes.
+      for (const k of [1, 3, 5, 7, 8]) {
+        assert.ok(Number.isFinite(Number(r[k])) && r[k] !== '', `${r[0]} column ${k}: ${r[k]}`);
+      }
+      assert.ok(Number(r[5]) > 20 && Number(r[5]) < 300, `${r[0]} travel time ${r[5]}`);
+      assert.match(r[9], /^completed$/, `${r[0]} outcome`);
+    }
+    // Every row but IDM's shows its improvement vs IDM.
+    for (const r of rows.filter((r) => r[0] !== 'IDM')) assert.match(r[2], /^[+-]\d+\.\d%$/);
+
+    await mkdir(shots, { recursive: true });
+    await page.screenshot({ path: join(shots, 'c30s20.png'), fullPage: true });
+    const errs = errors.filter((e) => shipped || !e.includes('/policy/'));
+    assert.deepEqual(errs, [], 'console errors');
+
+    // The frame rate at 1x (reported, not asserted: it depends on the machine).
+    await page.click('#restart');
+    await page.selectOption('#speed', '1');
+    await page.click('#play');
+    await page.waitForTimeout(4000);
+    const stats = await page.evaluate(() => window.ecodrive.stats);
+    console.log(`# page: ${stats.fps.toFixed(1)} fps at 1x on ${stats.backend}; decision ${JSON.stringify(stats.decisionMs)}`);
+    await page.screenshot({ path: join(shots, 'c30s20-1x.png') });
+  } finally {
+    await browser.close();
+    server.close();
+  }
+});
+
+test('drive it yourself: the keyboard accelerates the fourth ego', async () => {
+  const server = await serve();
+  const browser = await launch();
+  try {
+    const { page, errors } = await open(browser, `http://127.0.0.1:${server.address().port}/`);
+    await page.selectOption('#scenario', 'C0S20');
+    await page.check('#drive');
+    const you = await page.$$eval('#live tbody tr', (trs) => trs.length - 1);
+    await page.click('#play');
+    await page.keyboard.down('ArrowUp');
+    await page.waitForTimeout(2500);
+    await page.keyboard.up('ArrowUp');
+    const kmh = await page.$eval(`#live tbody tr:nth-child(${you + 1}) td:nth-child(2)`, (td) => Number(td.textContent));
+    assert.ok(kmh > 25, `your speed after 2.5 s of throttle: ${kmh} km/h`);
+    await page.screenshot({ path: join(shots, 'drive.png') });
+    assert.deepEqual(errors.filter((e) => !e.includes('/policy/')), []);
+  } finally {
+    await browser.close();
+    server.close();
+  }
+});

@@ -1,0 +1,460 @@
+//! The JavaScript surface: a [`Session`] (the comparison, coarse calls only) and plain data
+//! handed over with serde-wasm-bindgen. Every fallible call returns `Result<_, JsError>`, so
+//! a bad scenario, demand or weight file is an exception with a message, never an abort.
+
+use std::cell::Cell;
+use std::rc::Rc;
+
+use ecodrive_core::baselines::{GraphPolicy, IdmPolicy};
+use ecodrive_core::camera::{self, Renderer, Scene};
+use ecodrive_core::world::{DT, EgoStatus, Phase, RunMetrics, Side};
+use ecodrive_core::{Policy, Scenario, WorldConfig};
+use serde::Serialize;
+use wasm_bindgen::prelude::*;
+
+use crate::session::{Comparison, Run};
+use crate::you::{KeyboardDriver, Pedals};
+
+/// How each run is labelled and coloured, in the page's order (the charts, the legend and
+/// the road view's ego highlight all use these).
+pub const HRL: (&str, &str) = ("HRL", "#2ecc71");
+pub const GRAPH: (&str, &str) = ("Graph (GBTPA)", "#f5a623");
+pub const IDM: (&str, &str) = ("IDM", "#5dade2");
+pub const YOU: (&str, &str) = ("You", "#ff5fa2");
+
+/// A run's colour as linear-free sRGB floats, from its `#rrggbb`.
+pub fn hex_color(hex: &str) -> [f32; 4] {
+    let byte = |i: usize| {
+        hex.get(i..i + 2)
+            .and_then(|h| u8::from_str_radix(h, 16).ok())
+            .map_or(1.0, |b| b as f32 / 255.0)
+    };
+    [byte(1), byte(3), byte(5), 1.0]
+}
+
+/// What the page asks for.
+#[derive(Debug, Clone, serde::Deserialize)]
+#[serde(rename_all = "camelCase", deny_unknown_fields)]
+pub struct SessionOptions {
+    /// `C30S20` or any `C{c}S{s}`.
+    pub scenario: String,
+    pub seed: u32,
+    /// Background demand, veh/h per lane (every lane alike); none: the default 360.
+    #[serde(default)]
+    pub demand: Option<f64>,
+    /// Adds the keyboard-driven ego.
+    #[serde(default)]
+    pub drive: bool,
+}
+
+#[derive(Serialize)]
+#[serde(rename_all = "camelCase")]
+struct RunInfo {
+    label: String,
+    policy: &'static str,
+    color: String,
+}
+
+#[derive(Serialize)]
+#[serde(rename_all = "camelCase")]
+struct RunState {
+    t: f64,
+    x: f64,
+    v: f64,
+    a: f64,
+    lane: Option<usize>,
+    energy_kj: f64,
+    energy_regen_kj: f64,
+    status: &'static str,
+    done: bool,
+}
+
+#[derive(Serialize)]
+#[serde(rename_all = "camelCase")]
+struct State {
+    /// Seconds since the egos' entry.
+    t: f64,
+    phase: &'static str,
+    remaining: f64,
+    runs: Vec<RunState>,
+}
+
+/// One row of the results table.
+#[derive(Serialize)]
+#[serde(rename_all = "camelCase")]
+struct MetricsRow {
+    label: String,
+    policy: &'static str,
+    energy_kj: f64,
+    energy_regen_kj: f64,
+    travel_time_s: f64,
+    stops: u32,
+    lane_changes: u32,
+    collisions: u32,
+    red_light_violations: u32,
+    completed: bool,
+    status: &'static str,
+}
+
+fn status_name(s: EgoStatus) -> &'static str {
+    match s {
+        EgoStatus::Running => "running",
+        EgoStatus::Exited => "exited",
+        EgoStatus::Collided => "collided",
+        EgoStatus::TimedOut => "timed out",
+    }
+}
+
+fn to_js<T: Serialize>(value: &T) -> Result<JsValue, JsError> {
+    // Plain objects (not Maps) so the page can read fields directly.
+    let ser = serde_wasm_bindgen::Serializer::json_compatible();
+    value
+        .serialize(&ser)
+        .map_err(|e| JsError::new(&e.to_string()))
+}
+
+/// The world configuration for `options` (the spec's defaults, the demand replaced).
+pub fn config_for(demand: Option<f64>) -> WorldConfig {
+    let mut cfg = WorldConfig::default();
+    if let Some(d) = demand {
+        cfg.traffic.demand = vec![d; cfg.road.lanes];
+    }
+    cfg
+}
+
+/// The drivers of a comparison, in the page's order: HRL (when a policy is given), Graph,
+/// IDM, then the keyboard's ego when asked for.
+pub fn drivers(
+    cfg: &WorldConfig,
+    hrl: Option<Box<dyn Policy>>,
+    you: Option<KeyboardDriver>,
+) -> ecodrive_core::Result<Vec<(String, Box<dyn Policy>)>> {
+    let mut out: Vec<(String, Box<dyn Policy>)> = Vec::new();
+    if let Some(p) = hrl {
+        out.push((HRL.0.into(), p));
+    }
+    out.push((GRAPH.0.into(), Box::new(GraphPolicy::new(cfg)?)));
+    out.push((IDM.0.into(), Box::new(IdmPolicy::new())));
+    if let Some(d) = you {
+        out.push((YOU.0.into(), Box::new(d)));
+    }
+    Ok(out)
+}
+
+/// The colour of a run by its policy's name.
+pub fn color_of(policy: &str) -> &'static str {
+    match policy {
+        "hrl" => HRL.1,
+        "graph" => GRAPH.1,
+        "you" => YOU.1,
+        _ => IDM.1,
+    }
+}
+
+/// The comparison session the page drives: one call per animation frame to step, then
+/// reads of state, traces, metrics and camera frames.
+#[wasm_bindgen]
+pub struct Session {
+    inner: Comparison,
+    keys: Option<Rc<Cell<Pedals>>>,
+    renderer: Renderer,
+    scene: Option<Scene>,
+}
+
+impl Session {
+    /// Builds a session (also used natively by tests).
+    pub fn build(
+        options: &SessionOptions,
+        hrl: Option<Box<dyn Policy>>,
+    ) -> ecodrive_core::Result<Self> {
+        let scenario: Scenario = options.scenario.parse()?;
+        let cfg = config_for(options.demand);
+        let (you, keys) = if options.drive {
+            let (d, k) = KeyboardDriver::new();
+            (Some(d), Some(k))
+        } else {
+            (None, None)
+        };
+        let inner = Comparison::new(
+            &cfg,
+            scenario,
+            u64::from(options.seed),
+            drivers(&cfg, hrl, you)?,
+        )?;
+        Ok(Self {
+            inner,
+            keys,
+            renderer: Renderer::new(),
+            scene: None,
+        })
+    }
+
+    pub fn comparison(&self) -> &Comparison {
+        &self.inner
+    }
+
+    fn run(&self, i: usize) -> Result<&Run, JsError> {
+        self.inner.runs().get(i).ok_or_else(|| {
+            JsError::new(&format!(
+                "no run {i}: the session has {}",
+                self.inner.runs().len()
+            ))
+        })
+    }
+}
+
+#[wasm_bindgen]
+impl Session {
+    /// `options`: `{ scenario: "C30S20", seed: 7, demand?: 360, drive?: false }`.
+    #[wasm_bindgen(constructor)]
+    pub fn new(options: JsValue) -> Result<Session, JsError> {
+        let options: SessionOptions = serde_wasm_bindgen::from_value(options)
+            .map_err(|e| JsError::new(&format!("session options: {e}")))?;
+        Ok(Self::build(&options, None)?)
+    }
+
+    /// Advances every unfinished run by `steps` physics steps of 0.02 s.
+    pub fn step(&mut self, steps: u32) {
+        self.inner.step(steps);
+    }
+
+    /// True when every run has ended.
+    pub fn done(&self) -> bool {
+        self.inner.done()
+    }
+
+    /// Seconds since the egos entered.
+    pub fn time(&self) -> f64 {
+        self.inner.time_since_entry()
+    }
+
+    /// The physics step, s.
+    #[wasm_bindgen(js_name = stepSeconds)]
+    pub fn step_seconds() -> f64 {
+        DT
+    }
+
+    /// `[{ label, policy, color }]` in the session's order.
+    pub fn runs(&self) -> Result<JsValue, JsError> {
+        let runs: Vec<RunInfo> = self
+            .inner
+            .runs()
+            .iter()
+            .map(|r| RunInfo {
+                label: r.label.clone(),
+                policy: r.policy_name(),
+                color: color_of(r.policy_name()).into(),
+            })
+            .collect();
+        to_js(&runs)
+    }
+
+    /// The signal and every ego now.
+    pub fn state(&self) -> Result<JsValue, JsError> {
+        let runs = self.inner.runs();
+        let world = runs
+            .first()
+            .ok_or_else(|| JsError::new("empty session"))?
+            .world();
+        let spat = world.spat();
+        let state = State {
+            t: self.inner.time_since_entry(),
+            phase: spat.phase.name(),
+            remaining: spat.remaining,
+            runs: runs
+                .iter()
+                .map(|r| {
+                    let w = r.world();
+                    let ego = w.ego_vehicle();
+                    let run = w.ego_run();
+                    let last = r.trace().last();
+                    RunState {
+                        t: run.map_or(0.0, |e| e.steps as f64 * DT),
+                        x: run.map_or(0.0, |e| e.distance),
+                        v: ego.map(|e| e.v).or(last.map(|s| s.v)).unwrap_or(0.0),
+                        a: ego.map_or(0.0, |e| e.a),
+                        lane: ego.map(|e| e.nearest_lane(w.road().lane_width)),
+                        energy_kj: run.map_or(0.0, |e| e.energy_truncated_j / 1000.0),
+                        energy_regen_kj: run.map_or(0.0, |e| e.energy_regen_j / 1000.0),
+                        status: status_name(r.status()),
+                        done: r.done(),
+                    }
+                })
+                .collect(),
+        };
+        to_js(&state)
+    }
+
+    /// The results table: one row per run (the numbers so far while runs are going).
+    pub fn metrics(&self) -> Result<JsValue, JsError> {
+        let rows: Vec<MetricsRow> = self
+            .inner
+            .runs()
+            .iter()
+            .map(|r| {
+                let m = r.metrics().unwrap_or(RunMetrics {
+                    energy_kj: 0.0,
+                    energy_regen_kj: 0.0,
+                    travel_time_s: 0.0,
+                    stops: 0,
+                    lane_changes: 0,
+                    collisions: 0,
+                    red_light_violations: 0,
+                    completed: false,
+                });
+                MetricsRow {
+                    label: r.label.clone(),
+                    policy: r.policy_name(),
+                    energy_kj: m.energy_kj,
+                    energy_regen_kj: m.energy_regen_kj,
+                    travel_time_s: m.travel_time_s,
+                    stops: m.stops,
+                    lane_changes: m.lane_changes,
+                    collisions: m.collisions,
+                    red_light_violations: m.red_light_violations,
+                    completed: m.completed,
+                    status: status_name(r.status()),
+                }
+            })
+            .collect();
+        to_js(&rows)
+    }
+
+    /// Run `i`'s trace from sample `from` on, flat: `[t, x, v, energy_kj, energy_regen_kj,
+    /// ...]` (t in s since entry), so the page appends only what is new.
+    pub fn trace(&self, i: usize, from: usize) -> Result<Vec<f64>, JsError> {
+        let trace = self.run(i)?.trace();
+        Ok(trace
+            .get(from.min(trace.len())..)
+            .unwrap_or_default()
+            .iter()
+            .flat_map(|s| [s.t, s.x, s.v, s.energy_kj, s.energy_regen_kj])
+            .collect())
+    }
+
+    /// The signal's phases from the egos' entry for `seconds`, flat: `[start, end, phase,
+    /// ...]` with phase 0 green, 1 yellow, 2 red (s since entry).
+    pub fn phases(&self, seconds: f64) -> Result<Vec<f64>, JsError> {
+        let world = self.run(0)?.world();
+        Ok(phase_spans(
+            world.signal(),
+            self.inner.entry_step(),
+            seconds,
+        ))
+    }
+
+    /// Run `i`'s front camera now: 320x160 RGBA, rows top to bottom — the frames the
+    /// network sees before its resize to 80x80. Empty once the ego has left the road.
+    #[wasm_bindgen(js_name = cameraRgba)]
+    pub fn camera_rgba(&mut self, i: usize) -> Result<Vec<u8>, JsError> {
+        let runs = self.inner.runs();
+        let world = runs
+            .get(i)
+            .ok_or_else(|| JsError::new(&format!("no run {i}: the session has {}", runs.len())))?
+            .world();
+        if world.ego_vehicle().is_none() {
+            return Ok(Vec::new());
+        }
+        let scene = match self.scene.as_mut() {
+            Some(s) => {
+                s.update(world)?;
+                s
+            }
+            None => self.scene.insert(Scene::from_world(world)?),
+        };
+        let frame = self.renderer.render(scene);
+        let mut rgba = Vec::with_capacity(camera::FRAME_PIXELS * 4);
+        for p in frame.iter() {
+            rgba.extend_from_slice(&[p[0], p[1], p[2], 255]);
+        }
+        Ok(rgba)
+    }
+
+    /// The keyboard's ego: `pedal` in [-1, 1] (+1 full acceleration), `lane` -1 left, +1
+    /// right, 0 none (a lane change is asked once and starts when the ego can).
+    #[wasm_bindgen(js_name = setPedals)]
+    pub fn set_pedals(&mut self, pedal: f64, lane: i32) -> Result<(), JsError> {
+        let keys = self
+            .keys
+            .as_ref()
+            .ok_or_else(|| JsError::new("this session has no keyboard driver (drive: false)"))?;
+        let mut p = keys.get();
+        p.pedal = pedal;
+        match lane {
+            -1 => p.lane_change = Some(Side::Left),
+            1 => p.lane_change = Some(Side::Right),
+            _ => {}
+        }
+        keys.set(p);
+        Ok(())
+    }
+}
+
+/// Phase spans from world step `entry` for `seconds`, jumping phase to phase.
+pub fn phase_spans(signal: &ecodrive_core::world::Signal, entry: u64, seconds: f64) -> Vec<f64> {
+    let end = entry + (seconds.max(0.0) / DT).ceil() as u64;
+    let mut out = Vec::new();
+    let mut step = entry;
+    while step < end {
+        let spat = signal.spat(step);
+        let len = ((spat.remaining / DT).round() as u64).max(1);
+        let stop = (step + len).min(end);
+        let code = match spat.phase {
+            Phase::Green => 0.0,
+            Phase::Yellow => 1.0,
+            Phase::Red => 2.0,
+        };
+        out.extend([(step - entry) as f64 * DT, (stop - entry) as f64 * DT, code]);
+        step = stop;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn options(scenario: &str) -> SessionOptions {
+        SessionOptions {
+            scenario: scenario.into(),
+            seed: 7,
+            demand: None,
+            drive: false,
+        }
+    }
+
+    #[test]
+    fn bad_inputs_are_errors() {
+        assert!(Session::build(&options("C99S20"), None).is_err());
+        let mut o = options("C30S20");
+        o.demand = Some(-5.0);
+        assert!(Session::build(&o, None).is_err());
+    }
+
+    #[test]
+    fn phases_tile_time_and_follow_the_cycle() {
+        let s = Session::build(&options("C30S20"), None).unwrap();
+        let w = s.comparison().runs()[0].world();
+        let spans = phase_spans(w.signal(), s.comparison().entry_step(), 130.0);
+        let spans: Vec<&[f64]> = spans.chunks(3).collect();
+        assert_eq!(spans[0][0], 0.0);
+        assert!((spans.last().unwrap()[1] - 130.0).abs() < 1e-9);
+        assert!(
+            spans
+                .windows(2)
+                .all(|p| p[0][1] == p[1][0] && p[0][2] != p[1][2])
+        );
+        // C30: the ego enters at cycle second 30, 7 s into the red (red from 23 s to 64 s,
+        // counting all-red), so green comes 34 s later.
+        assert_eq!(spans[0][2], 2.0);
+        assert!((spans[0][1] - 34.0).abs() < 1e-9, "{:?}", spans[0]);
+        assert_eq!(spans[1][2], 0.0);
+        assert!((spans[1][1] - spans[1][0] - 20.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn run_colours_parse() {
+        assert_eq!(hex_color("#ff0000"), [1.0, 0.0, 0.0, 1.0]);
+        assert_eq!(hex_color(HRL.1)[1], 0xcc as f32 / 255.0);
+    }
+}
