@@ -19,6 +19,12 @@ pub enum Error {
     /// A malformed speed trace given to the energy model.
     #[error("trace line {line}: {reason}")]
     Trace { line: usize, reason: String },
+    /// An action index outside the hybrid agent's 13 actions.
+    #[error("action {index} is not one of the agent's actions 0..13")]
+    Action { index: usize },
+    /// An environment used out of order (a step before reset or after the episode ended).
+    #[error("environment: {0}")]
+    Env(String),
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;

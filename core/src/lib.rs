@@ -7,6 +7,7 @@
 //! determinism tests). No platform code lives here: the same seed
 //! gives the same bits natively and in wasm.
 
+pub mod agent;
 pub mod baselines;
 pub mod config;
 pub mod digest;

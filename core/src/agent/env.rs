@@ -1,0 +1,282 @@
+//! The Gymnasium-style training environment: one `step` is one decision of the hybrid agent
+//! (`decision_every` physics steps, the rules applied at every one of them), rewarded with
+//! the LSTR reward, with `terminated` (exit or collision) and `truncated` (the time limit)
+//! kept apart.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::action::Action;
+use super::controller::{Controller, Event};
+use super::manager::Mode;
+use super::obs::{Obs, VectorStack};
+use super::reward::{DecisionOutcome, RewardTerms, RewardWeights, lstr};
+use crate::config::WorldConfig;
+use crate::ego::sensors::{Perception, perceive};
+use crate::error::{Error, Result};
+use crate::scenario::Scenario;
+use crate::world::{DT, EgoCommand, EgoStatus, RunMetrics, World};
+
+/// The environment's configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvConfig {
+    pub world: WorldConfig,
+    pub weights: RewardWeights,
+    /// Range of the random entry speed of training resets, km/h (the spec's [10, 50]).
+    pub entry_speed_kph: [f64; 2],
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        Self {
+            world: WorldConfig::default(),
+            weights: RewardWeights::default(),
+            entry_speed_kph: [10.0, 50.0],
+        }
+    }
+}
+
+impl EnvConfig {
+    pub fn validate(&self) -> Result<()> {
+        self.world.validate()?;
+        let limit_kph = self.world.road.speed_limit * 3.6;
+        let [lo, hi] = self.entry_speed_kph;
+        if !(lo.is_finite()
+            && hi.is_finite()
+            && 0.0 <= lo
+            && lo <= hi
+            && hi / 3.6 <= self.world.road.speed_limit)
+        {
+            return Err(Error::range(
+                "env.entry_speed_kph",
+                format!("[{lo}, {hi}]"),
+                &format!("0 <= low <= high <= the speed limit ({limit_kph} km/h)"),
+            ));
+        }
+        for (name, w) in [
+            ("velocity", self.weights.velocity),
+            ("energy", self.weights.energy),
+            ("time", self.weights.time),
+            ("lanechange", self.weights.lanechange),
+            ("danger", self.weights.danger),
+            ("gp", self.weights.gp),
+        ] {
+            if !w.is_finite() {
+                return Err(Error::range(format!("env.weights.{name}"), w, "finite"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Everything about one decision besides the observation and the reward.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepInfo {
+    /// The reward's terms, unweighted, and their weighted total.
+    pub terms: RewardTerms,
+    /// The learned action this decision held.
+    pub action: Action,
+    /// Physics steps run (fewer than `decision_every` when the episode ended inside).
+    pub physics_steps: usize,
+    /// Physics steps driven by each mode, indexed by [`Mode::index`].
+    pub mode_steps: [u32; 4],
+    /// The overrides of this decision.
+    pub events: Vec<Event>,
+    pub lane_change_started: bool,
+    /// A safety rule overrode the learned action.
+    pub overridden: bool,
+    pub collided: bool,
+    pub status: EgoStatus,
+    /// The run so far.
+    pub metrics: RunMetrics,
+}
+
+impl StepInfo {
+    /// Physics steps of this decision driven by `mode`.
+    pub fn steps_in(&self, mode: Mode) -> u32 {
+        self.mode_steps[mode.index()]
+    }
+}
+
+/// The result of [`Env::step`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    pub obs: Obs,
+    pub reward: f64,
+    /// The ego passed the exit or collided: a true end of the episode.
+    pub terminated: bool,
+    /// The time limit ran out: the episode was cut, not finished.
+    pub truncated: bool,
+    pub info: StepInfo,
+}
+
+/// The training environment.
+#[derive(Debug, Clone)]
+pub struct Env {
+    cfg: EnvConfig,
+    world: Option<World>,
+    scenario: Option<Scenario>,
+    controller: Controller,
+    stack: VectorStack,
+    /// The ego's last perception, for the decision in which it leaves the road.
+    last: Option<Perception>,
+}
+
+impl Env {
+    pub fn new(cfg: EnvConfig) -> Result<Self> {
+        cfg.validate()?;
+        Ok(Self {
+            cfg,
+            world: None,
+            scenario: None,
+            controller: Controller::new(),
+            stack: VectorStack::default(),
+            last: None,
+        })
+    }
+
+    pub fn config(&self) -> &EnvConfig {
+        &self.cfg
+    }
+
+    /// The world of the current episode.
+    pub fn world(&self) -> Option<&World> {
+        self.world.as_ref()
+    }
+
+    /// The entry of the current episode (drawn, for a random reset).
+    pub fn scenario(&self) -> Option<Scenario> {
+        self.scenario
+    }
+
+    /// The random entry of a training reset: cycle second uniform in [0, cycle), entry
+    /// speed uniform in `entry_speed_kph`. Drawn from stream 1 of ChaCha8 seeded with
+    /// `seed`, so it does not shift the traffic drawn from stream 0 of the same seed.
+    pub fn random_entry(&self, seed: u64) -> Scenario {
+        let s = &self.cfg.world.signal;
+        let cycle = s.green + s.yellow + s.red + s.all_red;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(1);
+        let [lo, hi] = self.cfg.entry_speed_kph;
+        let c = rng.random_range(0.0..cycle);
+        let v = rng.random_range(lo..=hi);
+        Scenario::new(c, v)
+    }
+
+    /// Starts an episode: traffic from ChaCha8 seeded with `seed` (as every command seeds
+    /// it, so a scenario here meets the same traffic as in evaluation), the ego entering
+    /// as `scenario` says or, with None, at [`Env::random_entry`]. Runs the warm-up and
+    /// the ego's entry step and returns the first observation.
+    pub fn reset(&mut self, seed: u64, scenario: Option<Scenario>) -> Result<Obs> {
+        let scenario = scenario.unwrap_or_else(|| self.random_entry(seed));
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut world = World::new(&self.cfg.world, Some(scenario.entry()), &mut rng)?;
+        while world.ego_run().is_none() {
+            world.step(&EgoCommand::default());
+        }
+        let p = perceive(&world)
+            .ok_or_else(|| Error::Env("the ego left the road in its entry step".into()))?;
+        self.controller.reset();
+        self.stack.clear();
+        self.stack.push(p.vector());
+        self.last = Some(p);
+        self.world = Some(world);
+        self.scenario = Some(scenario);
+        self.obs()
+    }
+
+    fn obs(&self) -> Result<Obs> {
+        let vectors = self
+            .stack
+            .frames()
+            .ok_or_else(|| Error::Env("no observation before reset".into()))?;
+        Ok(Obs { vectors })
+    }
+
+    /// Runs one decision with the learned action `action` (an index in 0..13).
+    pub fn step(&mut self, action: usize) -> Result<Step> {
+        let action = Action::try_from_index(action)?;
+        let world = self
+            .world
+            .as_mut()
+            .ok_or_else(|| Error::Env("step before reset".into()))?;
+        let run0 = match world.ego_run() {
+            Some(r) if !r.done() => r.clone(),
+            _ => return Err(Error::Env("the episode is over: call reset".into())),
+        };
+        self.controller.decide(action);
+        let every = self.cfg.world.ego.decision_every;
+        let mut mode_steps = [0u32; 4];
+        let (mut overridden, mut physics_steps) = (false, 0);
+        let (mut accel_sum, mut accel_n) = (0.0, 0u32);
+        for _ in 0..every {
+            let Some(p) = perceive(world) else { break };
+            let d = self.controller.command(world, &p);
+            mode_steps[d.mode.index()] += 1;
+            overridden |= d.dangerous;
+            world.step(&d.cmd);
+            physics_steps += 1;
+            if let Some(ego) = world.ego_vehicle() {
+                accel_sum += ego.a;
+                accel_n += 1;
+            }
+            if world.ego_run().is_none_or(|r| r.done()) {
+                break;
+            }
+        }
+        let run = world
+            .ego_run()
+            .cloned()
+            .ok_or_else(|| Error::Env("the ego's run record is gone".into()))?;
+        // After the exit the ego is off the road: its last perception stands in (past the
+        // line, so R_GP is 0 and only its speed matters).
+        let end = match perceive(world) {
+            Some(p) => {
+                self.stack.push(p.vector());
+                self.last = Some(p);
+                p
+            }
+            None => self
+                .last
+                .ok_or_else(|| Error::Env("the ego was never perceived".into()))?,
+        };
+        let collided = run.collisions > run0.collisions;
+        let lane_change_started = run.lane_changes > run0.lane_changes;
+        let outcome = DecisionOutcome {
+            v: end.v,
+            v_limit: self.cfg.world.road.speed_limit,
+            a: if accel_n > 0 {
+                accel_sum / f64::from(accel_n)
+            } else {
+                0.0
+            },
+            d_r: end.d_r,
+            phase: end.phase,
+            remaining: end.remaining,
+            energy_j: run.energy_truncated_j - run0.energy_truncated_j,
+            since_entry: run.steps as f64 * DT,
+            lane_change_started,
+            overridden,
+            collided,
+        };
+        let terms = lstr(&outcome, &self.cfg.weights);
+        Ok(Step {
+            obs: self.obs()?,
+            reward: terms.total,
+            terminated: run.terminated(),
+            truncated: run.truncated(),
+            info: StepInfo {
+                terms,
+                action,
+                physics_steps,
+                mode_steps,
+                events: self.controller.take_events(),
+                lane_change_started,
+                overridden,
+                collided,
+                status: run.status,
+                metrics: run.metrics(),
+            },
+        })
+    }
+}

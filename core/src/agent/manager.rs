@@ -1,0 +1,265 @@
+//! The decision manager: which driver has the ego at a physics step, in the spec's order of
+//! precedence — (1) emergency brake, (2) stop-in-red, (3) start-in-green, (4) the learned
+//! policy's action.
+//!
+//! Every test here reads only the ego's [`Perception`], so the manager is a pure state
+//! machine over what the ego senses; its one piece of memory is whether start-in-green is
+//! running (it is entered on the green onset and held until released).
+
+use crate::baselines::idm::{emergency, idm_accel};
+use crate::ego::sensors::Perception;
+use crate::world::{Idm, Phase, STOPPED, SignalCommit};
+
+/// Deceleration that sizes the W_SiR trigger area, m/s^2.
+pub const TRIGGER_DECEL: f64 = 2.0;
+/// Distance added to the trigger area, m.
+pub const TRIGGER_MARGIN: f64 = 10.0;
+/// Start-in-green starts only for an ego stopped at most this far before the stop line, m.
+pub const START_RANGE: f64 = 60.0;
+/// Start-in-green hands back to the learned policy at this speed, m/s.
+pub const START_RELEASE_SPEED: f64 = 5.0;
+
+/// Which driver has the ego during one physics step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Mode {
+    /// (1) d_f < v^2 / (2 eb) + 2 m: brake at the EB deceleration.
+    Emergency,
+    /// (2) W_SiR: IDM toward a stopped leader at the stop line.
+    StopInRed,
+    /// (3) Stopped near the line when the light turned green: IDM until moving.
+    StartInGreen,
+    /// (4) The learned policy's action.
+    Learned,
+}
+
+impl Mode {
+    pub const ALL: [Mode; 4] = [
+        Mode::Emergency,
+        Mode::StopInRed,
+        Mode::StartInGreen,
+        Mode::Learned,
+    ];
+
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Emergency => "emergency",
+            Mode::StopInRed => "stop_in_red",
+            Mode::StartInGreen => "start_in_green",
+            Mode::Learned => "learned",
+        }
+    }
+}
+
+/// The far edge of the W_SiR trigger area before the stop line: v^2 / (2 * 2 m/s^2) + 10 m.
+pub fn trigger_distance(v: f64) -> f64 {
+    v * v / (2.0 * TRIGGER_DECEL) + TRIGGER_MARGIN
+}
+
+/// True when the ego reaches the stop line before red at its current speed: always in
+/// green, when d_r <= v * (yellow left) in yellow, never in red.
+pub fn clears_before_red(p: &Perception) -> bool {
+    match p.phase {
+        Phase::Green => true,
+        Phase::Yellow => p.d_r <= p.v * p.remaining,
+        Phase::Red => false,
+    }
+}
+
+/// The Stop-in-Red warning: inside the trigger area (0 < d_r <= trigger distance), the phase
+/// yellow or red, and the line not reachable before red at the current speed.
+pub fn w_sir(p: &Perception) -> bool {
+    p.d_r > 0.0
+        && p.d_r <= trigger_distance(p.v)
+        && p.phase != Phase::Green
+        && !clears_before_red(p)
+}
+
+/// The decision manager's memory.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct DecisionManager {
+    start_in_green: bool,
+    last_phase: Option<Phase>,
+}
+
+impl DecisionManager {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The mode for this physics step. Call it once per physics step, in order: the
+    /// start-in-green rule needs to see the phase change to green.
+    pub fn mode(&mut self, p: &Perception, eb_decel: f64) -> Mode {
+        let turned_green =
+            p.phase == Phase::Green && self.last_phase.is_some_and(|ph| ph != Phase::Green);
+        self.last_phase = Some(p.phase);
+        if turned_green && p.v < STOPPED && p.d_r > 0.0 && p.d_r <= START_RANGE {
+            self.start_in_green = true;
+        }
+        if p.v >= START_RELEASE_SPEED || p.d_r <= 0.0 || p.phase != Phase::Green {
+            self.start_in_green = false;
+        }
+        if emergency(p, eb_decel) {
+            Mode::Emergency
+        } else if w_sir(p) {
+            Mode::StopInRed
+        } else if self.start_in_green {
+            Mode::StartInGreen
+        } else {
+            Mode::Learned
+        }
+    }
+
+    /// True while start-in-green holds the ego (whether or not a higher rule overrides it).
+    pub fn starting_in_green(&self) -> bool {
+        self.start_in_green
+    }
+}
+
+/// The longitudinal acceleration of the IDM-driven modes: toward the front vehicle and, in
+/// stop-in-red, toward a stopped leader at the stop line. None for the other modes.
+pub fn rule_accel(mode: Mode, idm: &Idm, p: &Perception) -> Option<f64> {
+    match mode {
+        Mode::StopInRed => Some(idm_accel(idm, p, SignalCommit::Stop)),
+        Mode::StartInGreen => Some(idm_accel(idm, p, SignalCommit::Undecided)),
+        Mode::Emergency | Mode::Learned => None,
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::ego::sensors::{RADAR_RANGE, Radar, Warnings};
+
+    const LIMIT: f64 = 50.0 / 3.6;
+
+    /// An ego alone on the road: v m/s, d_r m before the line, in `phase` with `remaining` s.
+    pub(crate) fn perception(phase: Phase, remaining: f64, d_r: f64, v: f64) -> Perception {
+        Perception {
+            phase,
+            remaining,
+            radar: Radar {
+                d_f: RADAR_RANGE,
+                v_f: LIMIT,
+                d_l: RADAR_RANGE,
+                d_r: RADAR_RANGE,
+                has_left: true,
+                has_right: true,
+            },
+            warnings: Warnings::default(),
+            d_r,
+            v,
+            a: 0.0,
+            lane: 2,
+        }
+    }
+
+    fn ego_idm() -> Idm {
+        Idm::new(3.0, 3.0, 2.0, 1.5, LIMIT)
+    }
+
+    #[test]
+    fn emergency_brake_has_precedence_over_everything() {
+        let mut m = DecisionManager::new();
+        // v = 10: threshold 100 / 10 + 2 = 12 m.
+        let mut p = perception(Phase::Red, 30.0, 20.0, 10.0);
+        p.radar.d_f = 11.9;
+        assert!(w_sir(&p));
+        assert_eq!(m.mode(&p, 5.0), Mode::Emergency);
+        p.radar.d_f = 12.0;
+        assert_eq!(m.mode(&p, 5.0), Mode::StopInRed);
+        let mut p = perception(Phase::Green, 10.0, 300.0, 10.0);
+        p.radar.d_f = 11.0;
+        assert_eq!(m.mode(&p, 5.0), Mode::Emergency);
+    }
+
+    #[test]
+    fn stop_in_red_needs_the_trigger_area_a_red_or_yellow_light_and_no_way_through() {
+        let mut m = DecisionManager::new();
+        // v = 10: trigger distance 100 / 4 + 10 = 35 m.
+        assert_eq!(trigger_distance(10.0), 35.0);
+        let red = |d_r| perception(Phase::Red, 20.0, d_r, 10.0);
+        assert_eq!(m.mode(&red(35.0), 5.0), Mode::StopInRed);
+        assert_eq!(m.mode(&red(35.1), 5.0), Mode::Learned);
+        assert_eq!(m.mode(&red(0.0), 5.0), Mode::Learned, "past the line");
+        let green = perception(Phase::Green, 1.0, 30.0, 10.0);
+        assert_eq!(m.mode(&green, 5.0), Mode::Learned);
+        // Yellow with 2 s left: 20 m reachable at 10 m/s, 25 m not.
+        let yellow = |d_r| perception(Phase::Yellow, 2.0, d_r, 10.0);
+        assert_eq!(m.mode(&yellow(20.0), 5.0), Mode::Learned);
+        assert_eq!(m.mode(&yellow(25.0), 5.0), Mode::StopInRed);
+    }
+
+    #[test]
+    fn stop_in_red_drives_idm_toward_the_stop_line() {
+        let idm = ego_idm();
+        let p = perception(Phase::Red, 20.0, 30.0, 10.0);
+        let a = rule_accel(Mode::StopInRed, &idm, &p).unwrap();
+        assert_eq!(a, idm.interact(10.0, 0.0, 30.0));
+        assert!(a < -1.0, "brakes for the line: {a}");
+        // A nearer front vehicle binds instead of the line.
+        let mut q = p;
+        q.radar.d_f = 15.0;
+        q.radar.v_f = 0.0;
+        assert_eq!(
+            rule_accel(Mode::StopInRed, &idm, &q).unwrap(),
+            idm.interact(10.0, 0.0, 15.0)
+        );
+        assert_eq!(rule_accel(Mode::Learned, &idm, &p), None);
+    }
+
+    #[test]
+    fn start_in_green_starts_on_the_green_onset_and_ends_at_5_m_s() {
+        let mut m = DecisionManager::new();
+        let stopped_red = perception(Phase::Red, 0.02, 8.0, 0.0);
+        assert_eq!(m.mode(&stopped_red, 5.0), Mode::StopInRed);
+        let mut p = perception(Phase::Green, 20.0, 8.0, 0.0);
+        assert_eq!(m.mode(&p, 5.0), Mode::StartInGreen);
+        let idm = ego_idm();
+        assert_eq!(
+            rule_accel(Mode::StartInGreen, &idm, &p),
+            Some(idm.free(0.0))
+        );
+        p.v = 4.9;
+        p.d_r = 2.0;
+        assert_eq!(m.mode(&p, 5.0), Mode::StartInGreen);
+        p.v = 5.0;
+        assert_eq!(m.mode(&p, 5.0), Mode::Learned);
+        // Released for good: slowing again does not bring it back.
+        p.v = 1.0;
+        assert_eq!(m.mode(&p, 5.0), Mode::Learned);
+    }
+
+    #[test]
+    fn start_in_green_ends_past_the_line_and_needs_a_stopped_ego_near_it() {
+        let mut m = DecisionManager::new();
+        m.mode(&perception(Phase::Red, 0.02, 3.0, 0.0), 5.0);
+        assert_eq!(
+            m.mode(&perception(Phase::Green, 20.0, 3.0, 0.0), 5.0),
+            Mode::StartInGreen
+        );
+        assert_eq!(
+            m.mode(&perception(Phase::Green, 19.0, 0.0, 3.0), 5.0),
+            Mode::Learned
+        );
+        // Too far from the line, or still rolling, at the onset: the learned policy drives.
+        for (d_r, v) in [(60.5, 0.0), (30.0, 0.6)] {
+            let mut m = DecisionManager::new();
+            m.mode(&perception(Phase::Red, 0.02, d_r, v), 5.0);
+            assert_eq!(
+                m.mode(&perception(Phase::Green, 20.0, d_r, v), 5.0),
+                Mode::Learned,
+                "d_r {d_r} v {v}"
+            );
+        }
+        // Stopped in green without having seen the onset: not a start.
+        let mut m = DecisionManager::new();
+        assert_eq!(
+            m.mode(&perception(Phase::Green, 15.0, 30.0, 0.0), 5.0),
+            Mode::Learned
+        );
+    }
+}

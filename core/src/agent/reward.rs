@@ -1,0 +1,221 @@
+//! The Long-Short Term Reward (the paper's Algorithms 2 and 3 with its weight table), per
+//! decision, every term kept apart so training curves can show each one.
+
+use serde::{Deserialize, Serialize};
+
+use crate::world::Phase;
+
+/// |a| under this counts as "a = 0" in R_GP, m/s^2: the speed-limit clamp leaves float
+/// residue of either sign on an ego cruising at the limit, which is not braking.
+pub const ZERO_ACCEL: f64 = 1e-6;
+
+/// The weights of the six terms (the paper's table by default).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RewardWeights {
+    pub velocity: f64,
+    pub energy: f64,
+    pub time: f64,
+    pub lanechange: f64,
+    pub danger: f64,
+    pub gp: f64,
+}
+
+impl Default for RewardWeights {
+    fn default() -> Self {
+        Self {
+            velocity: 2.0,
+            energy: 0.1,
+            time: 0.002,
+            lanechange: 3.0,
+            danger: 1.0,
+            gp: 0.1,
+        }
+    }
+}
+
+/// What happened over one decision, as the reward reads it. The state (speed, distance to
+/// the line, phase) is the one at the decision's end, when the reward is handed out.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DecisionOutcome {
+    /// Speed, m/s.
+    pub v: f64,
+    pub v_limit: f64,
+    /// Mean acceleration actually applied over the decision, m/s^2.
+    pub a: f64,
+    /// Distance to the stop line, m (0 past it).
+    pub d_r: f64,
+    pub phase: Phase,
+    /// Seconds left in the current phase.
+    pub remaining: f64,
+    /// Truncated energy of the decision, J.
+    pub energy_j: f64,
+    /// Seconds since the ego's entry.
+    pub since_entry: f64,
+    /// A lane change started during the decision.
+    pub lane_change_started: bool,
+    /// A safety rule overrode the policy's action.
+    pub overridden: bool,
+    pub collided: bool,
+}
+
+/// The six terms (unweighted) and the weighted total.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct RewardTerms {
+    pub velocity: f64,
+    pub energy: f64,
+    pub time: f64,
+    pub lanechange: f64,
+    pub danger: f64,
+    pub gp: f64,
+    pub total: f64,
+}
+
+/// The green-pass reward (Algorithm 3, its second `if` read as `d_prediction <= d_r`):
+/// d_prediction = v T_r, and while the line is ahead,
+///
+/// | phase     | d_prediction | a > 0 | a = 0 | a < 0 |
+/// |-----------|--------------|-------|-------|-------|
+/// | green     | > d_r        |  0.2  |  0.5  | -1.0  |
+/// | green     | <= d_r       |  1.0  |  0.5  | -1.0  |
+/// | not green | > d_r        | -1.0  |  0.5  |  0.2  |
+/// | not green | <= d_r       |  0.5  |  0.5  | -0.5  |
+///
+/// Past the stop line it is 0.
+pub fn r_gp(phase: Phase, v: f64, remaining: f64, d_r: f64, a: f64) -> f64 {
+    if d_r <= 0.0 {
+        return 0.0;
+    }
+    let reaches = v * remaining > d_r;
+    // (a > 0, a = 0, a < 0)
+    let (up, hold, down) = match (phase == Phase::Green, reaches) {
+        (true, true) => (0.2, 0.5, -1.0),
+        (true, false) => (1.0, 0.5, -1.0),
+        (false, true) => (-1.0, 0.5, 0.2),
+        (false, false) => (0.5, 0.5, -0.5),
+    };
+    if a > ZERO_ACCEL {
+        up
+    } else if a < -ZERO_ACCEL {
+        down
+    } else {
+        hold
+    }
+}
+
+/// The LSTR reward of one decision.
+pub fn lstr(o: &DecisionOutcome, w: &RewardWeights) -> RewardTerms {
+    let mut t = RewardTerms {
+        velocity: o.v / o.v_limit,
+        energy: -o.energy_j / 1000.0,
+        time: -o.since_entry,
+        lanechange: if o.lane_change_started { -0.1 } else { 0.0 },
+        danger: if o.overridden || o.collided {
+            -0.5
+        } else {
+            0.0
+        },
+        gp: r_gp(o.phase, o.v, o.remaining, o.d_r, o.a),
+        total: 0.0,
+    };
+    t.total = w.velocity * t.velocity
+        + w.energy * t.energy
+        + w.time * t.time
+        + w.lanechange * t.lanechange
+        + w.danger * t.danger
+        + w.gp * t.gp;
+    t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn r_gp_green_and_reaching_the_line_in_green() {
+        // 10 m/s x 5 s = 50 m > 40 m.
+        let g = |a| r_gp(Phase::Green, 10.0, 5.0, 40.0, a);
+        assert_eq!((g(1.0), g(0.0), g(-1.0)), (0.2, 0.5, -1.0));
+    }
+
+    #[test]
+    fn r_gp_green_and_not_reaching_the_line_in_green() {
+        // 50 m is not more than 50 m: the `<=` branch.
+        let g = |a| r_gp(Phase::Green, 10.0, 5.0, 50.0, a);
+        assert_eq!((g(1.0), g(0.0), g(-1.0)), (1.0, 0.5, -1.0));
+    }
+
+    #[test]
+    fn r_gp_not_green_and_reaching_the_line_in_this_phase() {
+        for phase in [Phase::Yellow, Phase::Red] {
+            let g = |a| r_gp(phase, 10.0, 5.0, 40.0, a);
+            assert_eq!((g(1.0), g(0.0), g(-1.0)), (-1.0, 0.5, 0.2), "{phase:?}");
+        }
+    }
+
+    #[test]
+    fn r_gp_not_green_and_not_reaching_the_line_in_this_phase() {
+        for phase in [Phase::Yellow, Phase::Red] {
+            let g = |a| r_gp(phase, 10.0, 5.0, 60.0, a);
+            assert_eq!((g(1.0), g(0.0), g(-1.0)), (0.5, 0.5, -0.5), "{phase:?}");
+        }
+    }
+
+    #[test]
+    fn r_gp_is_zero_past_the_line_and_ignores_float_residue() {
+        for a in [1.0, 0.0, -1.0] {
+            assert_eq!(r_gp(Phase::Red, 10.0, 5.0, 0.0, a), 0.0);
+        }
+        assert_eq!(r_gp(Phase::Green, 10.0, 5.0, 40.0, -1e-12), 0.5);
+        assert_eq!(r_gp(Phase::Green, 10.0, 5.0, 40.0, 1e-12), 0.5);
+    }
+
+    fn outcome() -> DecisionOutcome {
+        DecisionOutcome {
+            v: 10.0,
+            v_limit: 12.5,
+            a: 0.0,
+            d_r: 0.0,
+            phase: Phase::Green,
+            remaining: 10.0,
+            energy_j: 2500.0,
+            since_entry: 12.0,
+            lane_change_started: false,
+            overridden: false,
+            collided: false,
+        }
+    }
+
+    #[test]
+    fn terms_follow_the_spec_and_the_total_weights_them() {
+        let w = RewardWeights::default();
+        let t = lstr(&outcome(), &w);
+        assert_eq!(t.velocity, 0.8);
+        assert_eq!(t.energy, -2.5);
+        assert_eq!(t.time, -12.0);
+        assert_eq!((t.lanechange, t.danger, t.gp), (0.0, 0.0, 0.0));
+        assert!((t.total - (2.0 * 0.8 - 0.1 * 2.5 - 0.002 * 12.0)).abs() < 1e-12);
+
+        let o = DecisionOutcome {
+            lane_change_started: true,
+            overridden: true,
+            d_r: 40.0,
+            a: 1.0,
+            ..outcome()
+        };
+        let t = lstr(&o, &w);
+        assert_eq!((t.lanechange, t.danger, t.gp), (-0.1, -0.5, 0.2));
+        let expected = 2.0 * 0.8 - 0.25 - 0.024 - 0.3 - 0.5 + 0.02;
+        assert!((t.total - expected).abs() < 1e-12, "{}", t.total);
+    }
+
+    #[test]
+    fn a_collision_is_dangerous_once_per_decision() {
+        let o = DecisionOutcome {
+            collided: true,
+            overridden: true,
+            ..outcome()
+        };
+        assert_eq!(lstr(&o, &RewardWeights::default()).danger, -0.5);
+    }
+}

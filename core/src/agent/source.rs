@@ -1,0 +1,53 @@
+//! Action sources: whatever picks the learned action from an observation — the trained
+//! network, or, for tests and demonstrations, a fixed action, seeded random actions or any
+//! closure.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use super::action::{ACTION_COUNT, Action};
+use super::obs::Obs;
+
+/// Picks the learned policy's action at each decision.
+pub trait ActionSource {
+    fn pick(&mut self, obs: &Obs) -> Action;
+}
+
+/// A closure is a source (scripted drivers in tests).
+impl<F: FnMut(&Obs) -> Action> ActionSource for F {
+    fn pick(&mut self, obs: &Obs) -> Action {
+        self(obs)
+    }
+}
+
+/// Always the same action.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FixedAction(pub Action);
+
+impl ActionSource for FixedAction {
+    fn pick(&mut self, _: &Obs) -> Action {
+        self.0
+    }
+}
+
+/// Uniformly random actions from a seeded ChaCha8 stream (the same on every platform).
+#[derive(Debug, Clone)]
+pub struct RandomActions {
+    rng: ChaCha8Rng,
+}
+
+impl RandomActions {
+    pub fn new(seed: u64) -> Self {
+        Self {
+            rng: ChaCha8Rng::seed_from_u64(seed),
+        }
+    }
+}
+
+impl ActionSource for RandomActions {
+    fn pick(&mut self, _: &Obs) -> Action {
+        use rand::RngExt;
+        let i = self.rng.random_range(0..ACTION_COUNT);
+        Action::from_index(i).unwrap_or(Action::KEEP)
+    }
+}

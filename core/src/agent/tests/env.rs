@@ -1,0 +1,146 @@
+//! The environment's API: ends of episodes, errors, determinism, random resets, and its
+//! equivalence with the agent run as a policy.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use super::*;
+use crate::Scenario;
+use crate::agent::*;
+use crate::config::InitialVehicle;
+use crate::policy::run_episode;
+use crate::world::{EgoStatus, World};
+
+#[test]
+fn exit_terminates_and_the_time_limit_truncates() {
+    let mut env = Env::new(quiet()).unwrap();
+    let steps = run(&mut env, "C0S50", FixedAction(Action::FULL_ACCEL));
+    let last = steps.last().unwrap();
+    assert!(last.terminated && !last.truncated);
+    assert!(
+        steps[..steps.len() - 1]
+            .iter()
+            .all(|s| !s.terminated && !s.truncated)
+    );
+    assert!(env.step(0).unwrap_err().to_string().contains("call reset"));
+
+    let mut cfg = quiet();
+    cfg.world.ego.time_limit = 4.0;
+    let mut env = Env::new(cfg).unwrap();
+    let steps = run(&mut env, "C0S10", FixedAction(Action::KEEP));
+    let last = steps.last().unwrap();
+    assert!(last.truncated && !last.terminated);
+    assert_eq!(last.info.status, EgoStatus::TimedOut);
+    // 200 physics steps: the entry step in reset, then 4 per decision, the last one cut.
+    let physics: usize = steps.iter().map(|s| s.info.physics_steps).sum();
+    assert_eq!(physics + 1, 200);
+    assert_eq!(last.info.physics_steps, 3);
+    assert!((last.info.terms.time + 4.0).abs() < 1e-9);
+}
+
+#[test]
+fn a_collision_terminates_with_the_danger_term() {
+    // A vehicle standing just ahead of the entry: no brake can stop in time.
+    let mut cfg = quiet();
+    cfg.world.initial.push(InitialVehicle {
+        kind: "F".into(),
+        lane: 2,
+        x: 6.5,
+        v: 0.0,
+        lane_changes: false,
+    });
+    let mut env = Env::new(cfg).unwrap();
+    let steps = run(&mut env, "C0S50", FixedAction(Action::KEEP));
+    let last = steps.last().unwrap();
+    assert!(last.terminated && !last.truncated && last.info.collided);
+    assert_eq!(last.info.status, EgoStatus::Collided);
+    assert_eq!(last.info.terms.danger, -0.5);
+}
+
+#[test]
+fn bad_calls_are_errors_not_panics() {
+    let mut env = Env::new(quiet()).unwrap();
+    assert!(
+        env.step(0)
+            .unwrap_err()
+            .to_string()
+            .contains("before reset")
+    );
+    env.reset(1, None).unwrap();
+    assert!(env.step(13).unwrap_err().to_string().contains("13"));
+    let mut cfg = quiet();
+    cfg.entry_speed_kph = [10.0, 80.0];
+    assert!(
+        Env::new(cfg)
+            .unwrap_err()
+            .to_string()
+            .contains("env.entry_speed_kph")
+    );
+}
+
+#[test]
+fn same_seed_same_observations_and_rewards() {
+    let run = |seed| {
+        let mut env = Env::new(EnvConfig::default()).unwrap();
+        let steps = episode(&mut env, seed, None, RandomActions::new(7));
+        (env.scenario().unwrap(), steps)
+    };
+    let (s1, a) = run(3);
+    let (s2, b) = run(3);
+    assert_eq!(s1, s2);
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        let bits = |s: &Step| {
+            (
+                s.obs
+                    .vector_flat()
+                    .iter()
+                    .map(|v| v.to_bits())
+                    .collect::<Vec<_>>(),
+                s.reward.to_bits(),
+            )
+        };
+        assert_eq!(bits(x), bits(y));
+    }
+    let (s3, c) = run(4);
+    assert!(s3 != s1 || c.len() != a.len());
+}
+
+#[test]
+fn random_resets_draw_the_training_entry_range() {
+    let env = Env::new(quiet()).unwrap();
+    let entries: Vec<Scenario> = (0..200).map(|s| env.random_entry(s)).collect();
+    assert!(
+        entries
+            .iter()
+            .all(|e| (0.0..64.0).contains(&e.cycle_second) && (10.0..=50.0).contains(&e.speed_kph))
+    );
+    let early = entries.iter().filter(|e| e.cycle_second < 32.0).count();
+    let slow = entries.iter().filter(|e| e.speed_kph < 30.0).count();
+    assert!(
+        (70..130).contains(&early) && (70..130).contains(&slow),
+        "{early} {slow}"
+    );
+    assert_eq!(env.random_entry(5), env.random_entry(5));
+}
+
+#[test]
+fn the_agent_as_a_policy_drives_exactly_as_the_environment() {
+    let cfg = EnvConfig::default();
+    let s = scenario("C20S30");
+    let mut env = Env::new(cfg.clone()).unwrap();
+    let steps = episode(&mut env, 2, Some(s), RandomActions::new(11));
+    let from_env = steps.last().unwrap().info.metrics;
+
+    let mut world = World::new(
+        &cfg.world,
+        Some(s.entry()),
+        &mut ChaCha8Rng::seed_from_u64(2),
+    )
+    .unwrap();
+    let mut agent = HybridAgent::new(RandomActions::new(11));
+    run_episode(&mut world, &mut agent, |_| {});
+    assert_eq!(world.ego_run().unwrap().metrics(), from_env);
+    let env_events: Vec<Event> = events(&steps).copied().collect();
+    assert_eq!(agent.events(), &env_events[..]);
+}
