@@ -32,8 +32,8 @@ pub struct PhaseSpan {
 /// Line colours by policy order; none of them green, yellow or red, which are the signal's.
 const LINES: [RGBColor; 4] = [
     RGBColor(31, 90, 200),
-    RGBColor(150, 40, 160),
     RGBColor(20, 20, 20),
+    RGBColor(190, 40, 190),
     RGBColor(240, 120, 0),
 ];
 

@@ -5,6 +5,7 @@
 //! plotters' ab_glyph font table, so a plot looks the same on any machine: no fontconfig,
 //! no system fonts.
 
+mod curves;
 mod diagram;
 mod heatmap;
 
@@ -15,6 +16,7 @@ use anyhow::{Context, Result, anyhow};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+pub use curves::{Curve, curves};
 pub use diagram::{PhaseSpan, Road, Trace, diagram};
 pub use heatmap::{Heatmap, heatmap};
 

@@ -23,7 +23,8 @@ use summary::Summary;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Policies to compare, comma-separated; IDM is the base of every improvement.
+    /// Policies to compare, comma-separated; each is set against those before it in the
+    /// order idm, graph, hrl (improvements vs IDM, as in the paper).
     #[arg(long, value_enum, value_delimiter = ',', required = true)]
     policies: Vec<PolicyName>,
     /// `all` (the paper's 30-scenario grid) or a comma list such as C0S10,C30S20.
@@ -41,6 +42,10 @@ pub struct Args {
     /// World configuration (TOML); none means the spec's defaults.
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Trained network for the `hrl` policy: policy.safetensors (manifest.json beside it)
+    /// or the folder holding both.
+    #[arg(long)]
+    weights: Option<PathBuf>,
     /// Output folder for runs.csv, summary.md and the plots.
     #[arg(long)]
     out: PathBuf,
@@ -48,6 +53,9 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<()> {
     let cfg = load_config(args.config.as_ref())?;
+    if let Some(w) = &args.weights {
+        crate::cmd::policies::load_hrl_weights(w)?;
+    }
     let policies = args::canonical_order(&args.policies);
     let scenarios = args.scenarios.0;
     let seeds = args.seeds.0;

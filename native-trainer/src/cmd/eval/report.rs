@@ -15,7 +15,8 @@ pub fn markdown(s: &Summary, scenarios: &[Scenario], regen: bool) -> String {
     let _ = writeln!(
         out,
         "{} scenarios x {} policies ({}) x {} seeds. Every value is the mean over the seeds; \
-         improvement = (base - x) / base, so positive means less energy or a shorter trip.\n",
+         improvement = (base - x) / base, so positive means less energy or a shorter trip. \
+         \"(paper's Imp.)\" is the same improvement computed from the paper's printed values.\n",
         scenarios.len(),
         s.policies.len(),
         names.join(", "),
