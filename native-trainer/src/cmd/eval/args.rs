@@ -70,15 +70,23 @@ impl FromStr for ScenarioList {
     }
 }
 
-/// The policies in the command line's canonical order (its declaration order: IDM first,
-/// then Graph, then HRL), so that the base of every comparison comes first whatever order
-/// the user typed.
+/// The paper's order of its methods: each is compared with those before it.
+const PAPER_ORDER: [&str; 3] = ["idm", "graph", "hrl"];
+
+/// The policies without repeats in the paper's order (IDM, then Graph, then HRL; any other
+/// after them in the order given), so that the base of every comparison comes first
+/// whatever order the user typed.
 pub fn canonical_order(given: &[PolicyName]) -> Vec<PolicyName> {
-    PolicyName::value_variants()
-        .iter()
-        .copied()
-        .filter(|p| given.contains(p))
-        .collect()
+    let rank = |p: &PolicyName| {
+        let name = p.to_possible_value().map(|v| v.get_name().to_string());
+        PAPER_ORDER
+            .iter()
+            .position(|&n| name.as_deref() == Some(n))
+            .unwrap_or(PAPER_ORDER.len())
+    };
+    let mut out = super::dedup(given);
+    out.sort_by_key(rank);
+    out
 }
 
 #[cfg(test)]
@@ -114,6 +122,12 @@ mod tests {
             let err = bad.parse::<Seeds>().unwrap_err().to_string();
             assert!(err.contains(why), "{bad:?}: {err}");
         }
+    }
+
+    #[test]
+    fn idm_comes_first_and_repeats_go() {
+        let given = [PolicyName::Idm, PolicyName::Idm];
+        assert_eq!(canonical_order(&given), [PolicyName::Idm]);
     }
 
     #[test]
