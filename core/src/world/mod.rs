@@ -324,8 +324,8 @@ impl World {
     }
 
     /// The R_lat draws of one simulated second, front-most vehicle first; a change starts
-    /// only with both new gaps at least s0 + 2 m and then occupies both lanes at once, so
-    /// the decisions after it see it.
+    /// only on an acceptable gap ([`lane_change_acceptable`]) and then occupies both lanes at
+    /// once, so the decisions after it see it.
     fn lane_change_decisions(&mut self, second: u64) {
         let road = &self.cfg.road;
         let (len, lanes) = (road.vehicle_length, road.lanes);
@@ -343,7 +343,7 @@ impl World {
             else {
                 continue;
             };
-            if gaps_in_lane(&self.vehicles, i, lane, len) >= me.idm.s0 + 2.0 {
+            if lane_change_acceptable(&self.vehicles, i, lane, len) {
                 self.vehicles[i].target = Some(lane);
             }
         }
@@ -515,12 +515,40 @@ impl World {
 /// The smaller of the bumper gaps to the new leader and the new follower that vehicle `i`
 /// would have in `lane` (negative when it overlaps someone there).
 pub fn gaps_in_lane(vehicles: &[Vehicle], i: usize, lane: usize, len: f64) -> f64 {
+    let (ahead, behind) = neighbours_in_lane(vehicles, i, lane);
     let me = &vehicles[i];
+    let ahead = ahead.map_or(f64::INFINITY, |o| o.x - len - me.x);
+    let behind = behind.map_or(f64::INFINITY, |o| me.x - len - o.x);
+    ahead.min(behind)
+}
+
+/// The nearest vehicles ahead of and behind vehicle `i` that occupy `lane`.
+fn neighbours_in_lane(
+    vehicles: &[Vehicle],
+    i: usize,
+    lane: usize,
+) -> (Option<&Vehicle>, Option<&Vehicle>) {
     let leader = vehicles[..i].iter().rev().find(|o| o.in_lane(lane));
     let follower = vehicles[i + 1..].iter().find(|o| o.in_lane(lane));
-    let ahead = leader.map_or(f64::INFINITY, |o| o.x - len - me.x);
-    let behind = follower.map_or(f64::INFINITY, |o| me.x - len - o.x);
-    ahead.min(behind)
+    (leader, follower)
+}
+
+/// Gap acceptance of a background lane change: both new gaps at least s0 + 2 m (the spec),
+/// and neither the changer behind its new leader nor the new follower behind the changer
+/// needs more than its comfortable deceleration b to match speeds before closing the gap
+/// to 1 m. Without the second condition a car could cut in a few metres ahead of a much
+/// faster follower, a collision no follower braking at 5 m/s^2 can avoid.
+pub fn lane_change_acceptable(vehicles: &[Vehicle], i: usize, lane: usize, len: f64) -> bool {
+    const MARGIN: f64 = 1.0;
+    let me = &vehicles[i];
+    let min_gap = me.idm.s0 + 2.0;
+    // Closing at dv over a gap g needs dv^2 / (2 (g - margin)) of braking.
+    let fits = |gap: f64, dv: f64, b: f64| {
+        gap >= min_gap && (dv <= 0.0 || dv * dv <= 2.0 * b * (gap - MARGIN))
+    };
+    let (ahead, behind) = neighbours_in_lane(vehicles, i, lane);
+    ahead.is_none_or(|o| fits(o.x - len - me.x, me.v - o.v, me.idm.b))
+        && behind.is_none_or(|o| fits(me.x - len - o.x, o.v - me.v, o.idm.b))
 }
 
 /// Signal obedience, shared by background vehicles and the rule-driven ego: on yellow, a

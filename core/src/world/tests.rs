@@ -107,6 +107,27 @@ fn gap_acceptance_threshold_is_s0_plus_two() {
 }
 
 #[test]
+fn no_cut_in_ahead_of_a_much_faster_follower() {
+    // A slow car in lane 2, a fast one 12 m behind in lane 3: the gap (12 - 4.5 = 7.5 m)
+    // passes s0 + 2 = 4 m but the follower would need (12 - 3)^2 / (2 * 6.5) = 6.2 m/s^2
+    // of braking against its b = 5 (type C).
+    let mut cfg = empty_road();
+    place(&mut cfg, "C", 2, 100.0, 3.0, true);
+    place(&mut cfg, "C", 3, 88.0, 12.0, false);
+    let w = world(&cfg, 1);
+    let i = w.vehicles().iter().position(|v| v.id == 1).unwrap();
+    assert!(gaps_in_lane(w.vehicles(), i, 3, 4.5) >= 4.0);
+    assert!(!lane_change_acceptable(w.vehicles(), i, 3, 4.5));
+    // The same gap at equal speeds is fine.
+    let mut cfg = empty_road();
+    place(&mut cfg, "C", 2, 100.0, 12.0, true);
+    place(&mut cfg, "C", 3, 88.0, 12.0, false);
+    let w = world(&cfg, 1);
+    let i = w.vehicles().iter().position(|v| v.id == 1).unwrap();
+    assert!(lane_change_acceptable(w.vehicles(), i, 3, 4.5));
+}
+
+#[test]
 fn a_changing_vehicle_occupies_both_lanes() {
     let mut cfg = empty_road();
     place(&mut cfg, "C", 2, 100.0, 0.0, false);
