@@ -7,7 +7,7 @@ use anyhow::Result;
 use ecodrive_core::policy::run_episode;
 use ecodrive_core::world::{DT, Phase, RunMetrics, World};
 use ecodrive_core::{Scenario, WorldConfig};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{ProgressBar, ProgressState, ProgressStyle};
 use rayon::prelude::*;
 
 use crate::cmd::policies::{PolicyName, make_policy, seeded};
@@ -60,8 +60,11 @@ pub fn run_all(cfg: &WorldConfig, jobs: &[Job]) -> Result<Vec<RunRecord>> {
     let bar = ProgressBar::new(jobs.len() as u64);
     bar.set_style(
         ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:40}] {pos}/{len} runs, {per_sec}, ETA {eta}",
+            "{elapsed_precise} [{bar:40}] {pos}/{len} runs, {rate}, ETA {eta}",
         )?
+        .with_key("rate", |s: &ProgressState, w: &mut dyn std::fmt::Write| {
+            let _ = write!(w, "{:.1} runs/s", s.per_sec());
+        })
         .progress_chars("=> "),
     );
     let records = jobs
