@@ -25,6 +25,9 @@ pub enum Error {
     /// An environment used out of order (a step before reset or after the episode ended).
     #[error("environment: {0}")]
     Env(String),
+    /// The camera asked for a frame while the ego is not on the road.
+    #[error("the camera needs the ego on the road")]
+    NoEgo,
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -9,6 +9,7 @@
 
 pub mod agent;
 pub mod baselines;
+pub mod camera;
 pub mod config;
 pub mod digest;
 pub mod ego;
