@@ -8,6 +8,7 @@ mod cmd;
 mod io;
 mod paper;
 mod plot;
+mod train;
 
 #[derive(Parser)]
 #[command(
@@ -28,6 +29,12 @@ enum Command {
     Energy(cmd::energy::Args),
     /// The paper's experiment: every (scenario, policy, seed), then tables and plots.
     Eval(cmd::eval::Args),
+    /// Train the hybrid agent's network (Dueling DQN, prioritized replay) on the camera.
+    Train(cmd::train::Args),
+    /// Write a run's trained network as policy.safetensors + manifest.json.
+    Export(cmd::export::Args),
+    /// The trainer's speed: env steps/s with the camera, learner updates/s, conv GFLOP/s.
+    Bench(cmd::bench::Args),
 }
 
 fn run() -> anyhow::Result<()> {
@@ -35,6 +42,9 @@ fn run() -> anyhow::Result<()> {
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Energy(args) => cmd::energy::run(args),
         Command::Eval(args) => cmd::eval::run(args),
+        Command::Train(args) => cmd::train::run(args),
+        Command::Export(args) => cmd::export::run(args),
+        Command::Bench(args) => cmd::bench::run(args),
     }
 }
 

@@ -1,6 +1,9 @@
 //! One module per subcommand.
 
+pub mod bench;
 pub mod energy;
 pub mod eval;
+pub mod export;
 pub mod policies;
 pub mod simulate;
+pub mod train;

@@ -1,7 +1,12 @@
 //! Policy names on the command line, and the seeded RNG every command uses.
 
-use anyhow::Result;
+use std::path::Path;
+use std::sync::OnceLock;
+
+use anyhow::{Context, Result};
+use candle_core::Device;
 use ecodrive_core::baselines::IdmPolicy;
+use ecodrive_core::network::{NetworkAgent, NetworkSource, Weights};
 use ecodrive_core::{Policy, WorldConfig};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -10,12 +15,41 @@ use rand_chacha::ChaCha8Rng;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum PolicyName {
     Idm,
+    /// The hybrid agent around the trained network (`--weights`).
+    Hrl,
+}
+
+/// The trained network every `hrl` run clones (loaded once per process: the runs are
+/// built deep inside the parallel evaluation, which knows policies by name only).
+static HRL_WEIGHTS: OnceLock<Weights> = OnceLock::new();
+
+/// Loads `policy.safetensors` with the `manifest.json` beside it (or a folder holding
+/// both) for the `hrl` policy.
+pub fn load_hrl_weights(path: &Path) -> Result<()> {
+    let (weights, manifest) = if path.is_dir() {
+        (path.join("policy.safetensors"), path.join("manifest.json"))
+    } else {
+        (path.to_path_buf(), path.with_file_name("manifest.json"))
+    };
+    let read = |p: &Path| std::fs::read(p).with_context(|| format!("reading {}", p.display()));
+    let json = String::from_utf8(read(&manifest)?).context("manifest.json is not UTF-8")?;
+    let loaded = Weights::from_bytes(&json, &read(&weights)?, &Device::Cpu)
+        .with_context(|| format!("loading {}", weights.display()))?;
+    HRL_WEIGHTS.set(loaded).ok();
+    Ok(())
 }
 
 /// A fresh policy for one run.
-pub fn make_policy(name: PolicyName, _cfg: &WorldConfig) -> Result<Box<dyn Policy>> {
+pub fn make_policy(name: PolicyName, cfg: &WorldConfig) -> Result<Box<dyn Policy>> {
     Ok(match name {
         PolicyName::Idm => Box::new(IdmPolicy::new()),
+        PolicyName::Hrl => {
+            let w = HRL_WEIGHTS
+                .get()
+                .context("the hrl policy needs trained weights: pass --weights FILE")?;
+            let source = NetworkSource::new(w.net.clone(), Device::Cpu);
+            Box::new(NetworkAgent::new(source, cfg.ego.decision_every))
+        }
     })
 }
 

@@ -1,0 +1,78 @@
+//! `ecodrive export`: a run's trained network as the page and `eval --weights` load it —
+//! `policy.safetensors` and `manifest.json`.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use ecodrive_core::network::Manifest;
+use ecodrive_core::network::weights::tensors_to_safetensors;
+
+use crate::train::Trainer;
+use crate::train::checkpoint::{self, PolicyPart};
+
+/// Weights file name inside a policy folder.
+pub const WEIGHTS: &str = "policy.safetensors";
+pub const MANIFEST: &str = "manifest.json";
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The run folder written by `ecodrive train`.
+    #[arg(long)]
+    pub run: PathBuf,
+    /// Folder for policy.safetensors and manifest.json.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let ckpt = args.run.join(super::train::CHECKPOINT);
+    let bytes = std::fs::read(&ckpt).with_context(|| format!("reading {}", ckpt.display()))?;
+    let part = checkpoint::read_policy(&bytes)?;
+    write(&part, &args.out)?;
+    eprintln!(
+        "exported step {} of {} -> {}",
+        part.step,
+        ckpt.display(),
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// The source commit, if this runs inside the project's git checkout.
+fn commit() -> String {
+    std::process::Command::new("git")
+        .args(["rev-parse", "--short=12", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .and_then(|o| String::from_utf8(o.stdout).ok())
+        .map_or_else(|| "unknown".into(), |s| s.trim().to_string())
+}
+
+fn write(part: &PolicyPart, out: &Path) -> Result<()> {
+    let manifest = Manifest::new(
+        part.cfg.preset.name(),
+        part.cfg.net.clone(),
+        part.step,
+        part.seed,
+        &commit(),
+    );
+    crate::io::write_atomic(&out.join(WEIGHTS), &tensors_to_safetensors(&part.tensors)?)?;
+    crate::io::write_atomic(&out.join(MANIFEST), manifest.to_json()?.as_bytes())
+}
+
+/// The trainer's current network into `out` (the end of `ecodrive train`).
+pub fn write_policy(t: &Trainer, out: &Path) -> Result<()> {
+    let (all, _) = t.learner().state()?;
+    let tensors = all
+        .into_iter()
+        .filter_map(|(k, v)| k.strip_prefix("online.").map(|k| (k.to_string(), v)))
+        .collect();
+    let part = PolicyPart {
+        cfg: t.cfg.clone(),
+        seed: t.seed,
+        step: t.step,
+        tensors,
+    };
+    write(&part, out)
+}

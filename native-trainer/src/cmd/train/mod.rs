@@ -1,0 +1,178 @@
+//! `ecodrive train`: trains the hybrid agent's network, with a progress bar, a per-journey
+//! CSV log, training curves, atomic checkpoints, Ctrl-C to save and stop, and `--resume`.
+
+mod log;
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use candle_core::Device;
+use ecodrive_core::network::Preset;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::train::checkpoint;
+use crate::train::{TrainConfig, Trainer};
+
+/// Checkpoint file inside the run folder.
+pub const CHECKPOINT: &str = "checkpoint.bin";
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Network and hyperparameter preset: paper, cpu, smoke, vector.
+    #[arg(long, default_value = "cpu")]
+    pub preset: String,
+    /// Run folder: checkpoint, journeys.csv, curves.png, weights.
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Training steps (decisions); the preset's by default.
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Continue from the run folder's checkpoint.
+    #[arg(long)]
+    pub resume: bool,
+    /// Run on CUDA device 0 (needs the `cuda` feature).
+    #[arg(long)]
+    pub cuda: bool,
+}
+
+fn device(cuda: bool) -> Result<Device> {
+    if cuda {
+        Device::new_cuda(0).context("CUDA device 0 (build with --features cuda)")
+    } else {
+        Ok(Device::Cpu)
+    }
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let dev = device(args.cuda)?;
+    let ckpt = args.out.join(CHECKPOINT);
+    let mut trainer = if args.resume {
+        let mut t = checkpoint::load(&ckpt, &dev)?;
+        if let Some(steps) = args.steps {
+            t.cfg.steps = steps;
+        }
+        eprintln!("resumed {} at step {}", ckpt.display(), t.step);
+        t
+    } else {
+        if ckpt.exists() {
+            bail!(
+                "{} exists: pass --resume to continue it, or choose another --out",
+                ckpt.display()
+            );
+        }
+        let preset = Preset::parse(&args.preset)?;
+        let mut cfg = TrainConfig::preset(preset);
+        if let Some(steps) = args.steps {
+            cfg = cfg.with_steps(steps);
+        }
+        Trainer::new(cfg, args.seed, &dev)?
+    };
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    crate::io::write_atomic(
+        &args.out.join("config.json"),
+        serde_json::to_string_pretty(&trainer.cfg)?.as_bytes(),
+    )?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
+        .context("installing the Ctrl-C handler")?;
+    let outcome = train(&mut trainer, &args.out, &stop);
+    if let Err(e) = outcome {
+        // Keep the last good checkpoint: write nothing from a failed state.
+        return Err(e.context(format!(
+            "the last good checkpoint is kept in {} (resume with --resume)",
+            ckpt.display()
+        )));
+    }
+    finish(&trainer, &args.out)?;
+    if stop.load(Ordering::SeqCst) {
+        eprintln!(
+            "interrupted at step {}: saved, continue with --resume",
+            trainer.step
+        );
+    } else {
+        eprintln!(
+            "trained {} steps in {} journeys -> {}",
+            trainer.step,
+            trainer.journeys.len(),
+            args.out.display()
+        );
+    }
+    Ok(())
+}
+
+/// The loop: steps until done or interrupted, with checkpoints every `checkpoint_every`.
+fn train(t: &mut Trainer, out: &Path, stop: &AtomicBool) -> Result<()> {
+    let bar = ProgressBar::new(t.cfg.steps);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {pos}/{len} {per_sec} ETA {eta} {msg}",
+        )?
+        .progress_chars("=> "),
+    );
+    bar.set_position(t.step);
+    let started = Instant::now();
+    let first = t.step;
+    while !t.done() && !stop.load(Ordering::SeqCst) {
+        if let Some(_journey) = t.step_once()? {
+            log::write_csv(&out.join("journeys.csv"), &t.journeys)?;
+            bar.set_message(status(t));
+        }
+        if t.step.is_multiple_of(t.cfg.checkpoint_every) {
+            save(t, out)?;
+        }
+        bar.set_position(t.step);
+        if t.step.is_multiple_of(500) {
+            bar.set_message(status(t));
+            // Without a terminal (nohup, CI) the bar hides itself: log a line instead.
+            if bar.is_hidden() && t.step.is_multiple_of(2_000) {
+                let rate = (t.step - first) as f64 / started.elapsed().as_secs_f64().max(1e-9);
+                eprintln!("step {} ({rate:.1} steps/s) {}", t.step, status(t));
+            }
+        }
+    }
+    bar.finish_and_clear();
+    let secs = started.elapsed().as_secs_f64();
+    eprintln!(
+        "{} steps in {:.0} s ({:.1} steps/s)",
+        t.step - first,
+        secs,
+        (t.step - first) as f64 / secs.max(1e-9)
+    );
+    Ok(())
+}
+
+fn status(t: &Trainer) -> String {
+    let recent = &t.journeys[t.journeys.len().saturating_sub(10)..];
+    let ret = if recent.is_empty() {
+        f64::NAN
+    } else {
+        recent.iter().map(|j| j.ret).sum::<f64>() / recent.len() as f64
+    };
+    format!(
+        "ep {} eps {:.3} ret(10) {:.1} loss {}",
+        t.episodes,
+        t.cfg.epsilon(t.step),
+        ret,
+        t.last_loss.map_or("-".into(), |l| format!("{l:.4}"))
+    )
+}
+
+fn save(t: &Trainer, out: &Path) -> Result<()> {
+    checkpoint::save(t, &out.join(CHECKPOINT))?;
+    log::write_curves(&out.join("curves.png"), &t.journeys)
+}
+
+/// Final checkpoint, log, curves and the exported policy (`weights.safetensors` +
+/// `manifest.json` in the run folder).
+fn finish(t: &Trainer, out: &Path) -> Result<()> {
+    save(t, out)?;
+    log::write_csv(&out.join("journeys.csv"), &t.journeys)?;
+    crate::cmd::export::write_policy(t, out)
+}

@@ -1,0 +1,225 @@
+//! The Dueling (Double) DQN learner: online and target networks, Huber loss weighted by
+//! the replay's importance weights, Adam.
+
+use std::collections::HashMap;
+
+use anyhow::{Context, Result, bail};
+use candle_core::{D, Device, Tensor, Var};
+use candle_nn::VarMap;
+use ecodrive_core::agent::STACK;
+use ecodrive_core::ego::sensors::OBS_LEN;
+use ecodrive_core::network::config::{IMAGE_CHANNELS, IMAGE_SIDE};
+use ecodrive_core::network::{NetConfig, QNetwork};
+
+use super::adam::{Adam, AdamParams};
+pub use ecodrive_core::network::agent::argmax;
+
+/// Floats in one camera stack (12x80x80).
+pub const IMAGE_LEN: usize = IMAGE_CHANNELS * IMAGE_SIDE * IMAGE_SIDE;
+
+/// The learner's hyperparameters.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LearnConfig {
+    pub lr: f64,
+    pub gamma: f64,
+    /// Double-DQN targets: the online net picks the next action, the target net values it.
+    pub double: bool,
+}
+
+/// A batch of transitions as flat arrays (row-major, batch first).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Batch {
+    /// `[B, 12, 80, 80]` in [0, 1]; empty for the vector-only network.
+    pub images: Vec<f32>,
+    pub next_images: Vec<f32>,
+    /// `[B, 4, 13]`.
+    pub vectors: Vec<f32>,
+    pub next_vectors: Vec<f32>,
+    pub actions: Vec<u32>,
+    pub rewards: Vec<f32>,
+    /// 0 for true ends (no bootstrap), 1 otherwise.
+    pub not_done: Vec<f32>,
+    pub weights: Vec<f32>,
+}
+
+impl Batch {
+    pub fn len(&self) -> usize {
+        self.actions.len()
+    }
+}
+
+/// What one update did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Update {
+    pub loss: f32,
+    /// TD errors of the batch, for the replay priorities.
+    pub td: Vec<f32>,
+}
+
+pub struct Learner {
+    pub cfg: LearnConfig,
+    device: Device,
+    online: QNetwork,
+    online_vars: VarMap,
+    target: QNetwork,
+    target_vars: VarMap,
+    adam: Adam,
+}
+
+fn named_vars(map: &VarMap) -> Result<Vec<(String, Var)>> {
+    let data = map
+        .data()
+        .lock()
+        .map_err(|_| anyhow::anyhow!("parameter map lock poisoned"))?;
+    let mut v: Vec<(String, Var)> = data.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    Ok(v)
+}
+
+impl Learner {
+    pub fn new(net_cfg: &NetConfig, cfg: LearnConfig, seed: u64, device: &Device) -> Result<Self> {
+        let (online, online_vars) = QNetwork::init(net_cfg, seed, device)?;
+        let (target, target_vars) = QNetwork::init(net_cfg, seed, device)?;
+        let adam = Adam::new(named_vars(&online_vars)?, AdamParams::new(cfg.lr))?;
+        Ok(Self {
+            cfg,
+            device: device.clone(),
+            online,
+            online_vars,
+            target,
+            target_vars,
+            adam,
+        })
+    }
+
+    #[cfg(test)]
+    pub fn updates(&self) -> u64 {
+        self.adam.steps()
+    }
+
+    fn inputs(
+        &self,
+        images: &[f32],
+        vectors: &[f32],
+        n: usize,
+    ) -> Result<(Option<Tensor>, Tensor)> {
+        let v = Tensor::from_slice(vectors, (n, STACK, OBS_LEN), &self.device)?;
+        let img = if self.online.uses_camera() {
+            Some(Tensor::from_slice(
+                images,
+                (n, IMAGE_CHANNELS, IMAGE_SIDE, IMAGE_SIDE),
+                &self.device,
+            )?)
+        } else {
+            None
+        };
+        Ok((img, v))
+    }
+
+    /// Q-values of the online network for `n` states.
+    pub fn q_values(&self, images: &[f32], vectors: &[f32], n: usize) -> Result<Vec<Vec<f32>>> {
+        let (img, v) = self.inputs(images, vectors, n)?;
+        Ok(self.online.forward(img.as_ref(), &v)?.detach().to_vec2()?)
+    }
+
+    /// The greedy action for one state.
+    pub fn greedy(&self, image: &[f32], vector: &[f32]) -> Result<usize> {
+        let q = self.q_values(image, vector, 1)?;
+        let row = q.first().context("empty Q output")?;
+        Ok(argmax(row))
+    }
+
+    /// The TD targets r + gamma (1 - done) Q_target(s', a*), a* by the online net (Double
+    /// DQN) or the target net (plain DQN); no gradient flows through them.
+    fn targets(&self, b: &Batch) -> Result<Tensor> {
+        let n = b.len();
+        let (img, v) = self.inputs(&b.next_images, &b.next_vectors, n)?;
+        let q_target = self.target.forward(img.as_ref(), &v)?.detach();
+        let next = if self.cfg.double {
+            let best = self
+                .online
+                .forward(img.as_ref(), &v)?
+                .detach()
+                .argmax_keepdim(D::Minus1)?;
+            q_target.gather(&best, 1)?.squeeze(1)?
+        } else {
+            q_target.max(D::Minus1)?
+        };
+        let r = Tensor::from_slice(&b.rewards, n, &self.device)?;
+        let nd = Tensor::from_slice(&b.not_done, n, &self.device)?;
+        Ok((r + (next * nd)?.affine(self.cfg.gamma, 0.0)?)?)
+    }
+
+    /// The importance-weighted Huber loss of a batch and its TD errors.
+    fn loss(&self, b: &Batch) -> Result<(Tensor, Tensor)> {
+        let n = b.len();
+        let y = self.targets(b)?;
+        let (img, v) = self.inputs(&b.images, &b.vectors, n)?;
+        let a = Tensor::from_slice(&b.actions, (n, 1), &self.device)?;
+        let q = self
+            .online
+            .forward(img.as_ref(), &v)?
+            .gather(&a, 1)?
+            .squeeze(1)?;
+        let td = (y - &q)?;
+        let abs = td.abs()?;
+        let quad = abs.clamp(0f32, 1f32)?;
+        let huber = ((quad.sqr()? * 0.5)? + (abs - quad)?)?;
+        let w = Tensor::from_slice(&b.weights, n, &self.device)?;
+        Ok(((huber * w)?.mean_all()?, td))
+    }
+
+    /// The loss of a batch without updating.
+    #[cfg(test)]
+    pub fn eval_loss(&self, b: &Batch) -> Result<f32> {
+        Ok(self.loss(b)?.0.to_scalar()?)
+    }
+
+    /// One gradient step. A non-finite loss is an error and leaves the weights unchanged.
+    pub fn update(&mut self, b: &Batch) -> Result<Update> {
+        let (loss, td) = self.loss(b)?;
+        let value: f32 = loss.to_scalar()?;
+        if !value.is_finite() {
+            bail!("the loss is not finite ({value})");
+        }
+        let grads = loss.backward()?;
+        self.adam.step(&grads)?;
+        Ok(Update {
+            loss: value,
+            td: td.detach().to_vec1()?,
+        })
+    }
+
+    /// Copies the online weights into the target network.
+    pub fn sync_target(&mut self) -> Result<()> {
+        let src = named_vars(&self.online_vars)?;
+        let dst = named_vars(&self.target_vars)?;
+        for ((_, s), (_, d)) in src.iter().zip(&dst) {
+            d.set(s.as_tensor())?;
+        }
+        Ok(())
+    }
+
+    /// Online (`online.*`), target (`target.*`) and Adam tensors, and Adam's step count.
+    pub fn state(&self) -> Result<(HashMap<String, Tensor>, u64)> {
+        let (mut out, t) = self.adam.state();
+        for (prefix, map) in [("online", &self.online_vars), ("target", &self.target_vars)] {
+            for (name, var) in named_vars(map)? {
+                out.insert(format!("{prefix}.{name}"), var.as_tensor().clone());
+            }
+        }
+        Ok((out, t))
+    }
+
+    pub fn load_state(&mut self, tensors: &HashMap<String, Tensor>, t: u64) -> Result<()> {
+        for (prefix, map) in [("online", &self.online_vars), ("target", &self.target_vars)] {
+            for (name, var) in named_vars(map)? {
+                let src = tensors
+                    .get(&format!("{prefix}.{name}"))
+                    .with_context(|| format!("checkpoint lacks {prefix}.{name}"))?;
+                var.set(src)?;
+            }
+        }
+        self.adam.load_state(tensors, t)
+    }
+}

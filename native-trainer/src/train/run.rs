@@ -1,0 +1,310 @@
+//! The training loop: the environment with its camera, epsilon-greedy actions, the replay
+//! memory and the learner, one decision at a time.
+
+use anyhow::{Context, Result, bail};
+use candle_core::Device;
+use ecodrive_core::agent::{ACTION_COUNT, Env, EnvConfig, STACK};
+use ecodrive_core::camera::Camera;
+use ecodrive_core::ego::sensors::{OBS_LEN, OBS_OFFSETS, OBS_SCALES};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::config::TrainConfig;
+use super::learner::{Batch, IMAGE_LEN, Learner};
+use super::replay::{Replay, Sequence, Transition};
+
+/// Index of the speed in the observation vector.
+const V_INDEX: usize = 10;
+
+/// The traffic seed of training episode `episode` of a run seeded `seed`: far from the
+/// evaluation's small seeds, so training never sees the test traffic.
+pub fn episode_seed(seed: u64, episode: u64) -> u64 {
+    10_000_000 + seed.wrapping_mul(1_000_000) + episode
+}
+
+/// One finished training journey, as the CSV log and the curves show it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Journey {
+    pub episode: u64,
+    /// Training step at the journey's end.
+    pub step: u64,
+    pub scenario: String,
+    pub epsilon: f64,
+    pub avg_speed_kph: f64,
+    pub energy_kj: f64,
+    pub gp_sum: f64,
+    pub lane_changes: u32,
+    pub ret: f64,
+    pub travel_time_s: f64,
+    pub completed: bool,
+    pub collisions: u32,
+    pub red_light: u32,
+}
+
+/// The running episode: enough to re-simulate it exactly on resume.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Episode {
+    pub seed: u64,
+    pub actions: Vec<u8>,
+    /// Replay frame ids of the current camera stack, oldest first.
+    pub frames: [u64; STACK],
+    pub ret: f64,
+    pub gp: f64,
+    pub v_sum: f64,
+}
+
+pub struct Trainer {
+    pub cfg: TrainConfig,
+    pub seed: u64,
+    pub(super) env: Env,
+    pub(super) camera: Option<Camera>,
+    pub(super) learner: Learner,
+    pub(super) replay: Replay,
+    pub(super) explore: ChaCha8Rng,
+    pub(super) sampler: ChaCha8Rng,
+    pub step: u64,
+    pub episodes: u64,
+    pub(super) ep: Episode,
+    pub(super) vectors: Sequence,
+    pub journeys: Vec<Journey>,
+    pub last_loss: Option<f32>,
+}
+
+impl Trainer {
+    /// A fresh run: seeded networks, empty replay, first episode started.
+    pub fn new(cfg: TrainConfig, seed: u64, device: &Device) -> Result<Self> {
+        let learner = Learner::new(&cfg.net, cfg.learn, seed, device)?;
+        let mut t = Self::parts(cfg, seed, learner)?;
+        t.start_episode()?;
+        Ok(t)
+    }
+
+    /// Everything but the episode (shared with resume).
+    pub(super) fn parts(cfg: TrainConfig, seed: u64, learner: Learner) -> Result<Self> {
+        let env = Env::new(EnvConfig::default())?;
+        let every = env.config().world.ego.decision_every;
+        let camera = cfg.net.conv.is_some().then(|| Camera::new(every));
+        let stream = |s| {
+            let mut r = ChaCha8Rng::seed_from_u64(seed);
+            r.set_stream(s);
+            r
+        };
+        Ok(Self {
+            replay: Replay::new(cfg.replay, cfg.alpha),
+            cfg,
+            seed,
+            env,
+            camera,
+            learner,
+            explore: stream(2),
+            sampler: stream(3),
+            step: 0,
+            episodes: 0,
+            ep: Episode {
+                seed: 0,
+                actions: Vec::new(),
+                frames: [0; STACK],
+                ret: 0.0,
+                gp: 0.0,
+                v_sum: 0.0,
+            },
+            vectors: [[0.0; OBS_LEN]; STACK],
+            journeys: Vec::new(),
+            last_loss: None,
+        })
+    }
+
+    pub fn learner(&self) -> &Learner {
+        &self.learner
+    }
+
+    #[cfg(test)]
+    pub fn replay(&self) -> &Replay {
+        &self.replay
+    }
+
+    pub fn done(&self) -> bool {
+        self.step >= self.cfg.steps
+    }
+
+    fn start_episode(&mut self) -> Result<()> {
+        let seed = episode_seed(self.seed, self.episodes);
+        let obs = self.env.reset(seed, None)?;
+        self.vectors = obs.vectors;
+        let mut frames = [0; STACK];
+        if let (Some(cam), Some(world)) = (self.camera.as_mut(), self.env.world()) {
+            cam.reset(world)?;
+            frames = [self.replay.push_frame(cam.input()); STACK];
+        }
+        self.ep = Episode {
+            seed,
+            actions: Vec::new(),
+            frames,
+            ret: 0.0,
+            gp: 0.0,
+            v_sum: 0.0,
+        };
+        Ok(())
+    }
+
+    /// Re-runs the current episode's recorded actions (resume): the environment and the
+    /// camera end exactly where they were; no frames are stored again.
+    pub(super) fn replay_episode(&mut self) -> Result<()> {
+        let obs = self.env.reset(self.ep.seed, None)?;
+        self.vectors = obs.vectors;
+        if let (Some(cam), Some(world)) = (self.camera.as_mut(), self.env.world()) {
+            cam.reset(world)?;
+        }
+        for &a in &self.ep.actions {
+            let s = self.env.step(usize::from(a))?;
+            self.vectors = s.obs.vectors;
+            if let (Some(cam), Some(world)) = (self.camera.as_mut(), self.env.world()) {
+                cam.keep(world)?;
+            }
+        }
+        if let Some(cam) = &self.camera {
+            let stored = self.replay.stack_bytes(&self.ep.frames);
+            if stored.as_deref() != Some(cam.tensor()) {
+                bail!("the checkpoint's camera frames do not match the re-simulated episode");
+            }
+        }
+        Ok(())
+    }
+
+    /// The current state's camera stack as f32 (empty without a camera).
+    fn image(&self) -> Result<Vec<f32>> {
+        if self.camera.is_none() {
+            return Ok(Vec::new());
+        }
+        let mut img = vec![0.0; IMAGE_LEN];
+        self.replay.stack_into(&self.ep.frames, &mut img)?;
+        Ok(img)
+    }
+
+    fn choose(&mut self) -> Result<usize> {
+        let eps = self.cfg.epsilon(self.step);
+        if self.explore.random::<f64>() < eps {
+            return Ok(self.explore.random_range(0..ACTION_COUNT));
+        }
+        let flat: Vec<f32> = self.vectors.iter().flatten().copied().collect();
+        self.learner.greedy(&self.image()?, &flat)
+    }
+
+    /// One decision: act, store, maybe learn. Returns the journey when an episode ended.
+    pub fn step_once(&mut self) -> Result<Option<Journey>> {
+        let action = self.choose()?;
+        let s = self.env.step(action)?;
+        let before = self.ep.frames;
+        if let (Some(cam), Some(world)) = (self.camera.as_mut(), self.env.world()) {
+            // After the exit the ego is off the road and there is no frame: the next state
+            // is terminal and its stack is never read.
+            if cam.keep(world).is_ok() {
+                let id = self.replay.push_frame(cam.input());
+                self.ep.frames.rotate_left(1);
+                self.ep.frames[STACK - 1] = id;
+            }
+        }
+        self.replay.push(
+            Transition {
+                frames: before,
+                next_frames: self.ep.frames,
+                vectors: self.vectors,
+                next_vectors: s.obs.vectors,
+                action: action as u8,
+                reward: s.reward as f32,
+                terminal: s.terminated,
+            },
+            self.ep.frames[0],
+        );
+        self.vectors = s.obs.vectors;
+        self.ep.actions.push(action as u8);
+        self.ep.ret += s.reward;
+        self.ep.gp += s.info.terms.gp;
+        self.ep.v_sum +=
+            f64::from(s.obs.latest()[V_INDEX] * OBS_SCALES[V_INDEX] - OBS_OFFSETS[V_INDEX]);
+        self.step += 1;
+        self.learn()?;
+        if !(s.terminated || s.truncated) {
+            return Ok(None);
+        }
+        let m = s.info.metrics;
+        let n = self.ep.actions.len().max(1) as f64;
+        let journey = Journey {
+            episode: self.episodes,
+            step: self.step,
+            scenario: self
+                .env
+                .scenario()
+                .map(|c| c.to_string())
+                .unwrap_or_default(),
+            epsilon: self.cfg.epsilon(self.step),
+            avg_speed_kph: self.ep.v_sum / n * 3.6,
+            energy_kj: m.energy_kj,
+            gp_sum: self.ep.gp,
+            lane_changes: m.lane_changes,
+            ret: self.ep.ret,
+            travel_time_s: m.travel_time_s,
+            completed: m.completed,
+            collisions: m.collisions,
+            red_light: m.red_light_violations,
+        };
+        self.journeys.push(journey.clone());
+        self.episodes += 1;
+        self.start_episode()?;
+        Ok(Some(journey))
+    }
+
+    fn learn(&mut self) -> Result<()> {
+        if self.cfg.learns_at(self.step) && self.replay.len() >= self.cfg.batch {
+            let beta = self.cfg.beta(self.step);
+            let sample = self.replay.sample(self.cfg.batch, beta, &mut self.sampler);
+            let batch = self.batch(&sample.slots, sample.weights)?;
+            let u = self
+                .learner
+                .update(&batch)
+                .with_context(|| format!("training stopped at step {}", self.step))?;
+            self.replay.update(&sample.slots, &u.td);
+            self.last_loss = Some(u.loss);
+        }
+        if self.step >= self.cfg.observe && self.step.is_multiple_of(self.cfg.target_every) {
+            self.learner.sync_target()?;
+        }
+        Ok(())
+    }
+
+    /// The learner's batch for these replay slots.
+    pub fn batch(&self, slots: &[usize], weights: Vec<f32>) -> Result<Batch> {
+        let n = slots.len();
+        let camera = self.camera.is_some();
+        let img = if camera { n * IMAGE_LEN } else { 0 };
+        let mut b = Batch {
+            images: vec![0.0; img],
+            next_images: vec![0.0; img],
+            vectors: Vec::with_capacity(n * STACK * OBS_LEN),
+            next_vectors: Vec::with_capacity(n * STACK * OBS_LEN),
+            actions: Vec::with_capacity(n),
+            rewards: Vec::with_capacity(n),
+            not_done: Vec::with_capacity(n),
+            weights,
+        };
+        for (k, &slot) in slots.iter().enumerate() {
+            let t = self.replay.get(slot);
+            if camera {
+                let r = k * IMAGE_LEN..(k + 1) * IMAGE_LEN;
+                self.replay
+                    .stack_into(&t.frames, &mut b.images[r.clone()])?;
+                if !t.terminal {
+                    self.replay
+                        .stack_into(&t.next_frames, &mut b.next_images[r])?;
+                }
+            }
+            b.vectors.extend(t.vectors.iter().flatten());
+            b.next_vectors.extend(t.next_vectors.iter().flatten());
+            b.actions.push(u32::from(t.action));
+            b.rewards.push(t.reward);
+            b.not_done.push(if t.terminal { 0.0 } else { 1.0 });
+        }
+        Ok(b)
+    }
+}

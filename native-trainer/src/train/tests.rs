@@ -1,0 +1,135 @@
+//! Trainer tests on the `smoke` preset: replay frames against the camera, the learner,
+//! checkpoints and resume, and a short training run.
+
+use candle_core::Device;
+use ecodrive_core::network::Preset;
+
+use super::checkpoint;
+use super::config::TrainConfig;
+use super::run::Trainer;
+
+fn smoke(steps: u64) -> TrainConfig {
+    TrainConfig::preset(Preset::Smoke).with_steps(steps)
+}
+
+fn params(t: &Trainer) -> Vec<f32> {
+    let (tensors, _) = t.learner().state().unwrap();
+    let mut names: Vec<&String> = tensors.keys().collect();
+    names.sort();
+    names
+        .into_iter()
+        .flat_map(|n| tensors[n].flatten_all().unwrap().to_vec1::<f32>().unwrap())
+        .collect()
+}
+
+#[test]
+fn stored_stacks_equal_the_ones_the_camera_produced() {
+    let mut t = Trainer::new(smoke(400), 5, &Device::Cpu).unwrap();
+    let mut seen = Vec::new();
+    for _ in 0..60 {
+        let cam = t.camera.as_ref().unwrap().tensor().to_vec();
+        t.step_once().unwrap();
+        seen.push(cam);
+    }
+    for (slot, cam) in seen.iter().enumerate() {
+        let tr = t.replay().get(slot).clone();
+        assert_eq!(
+            &t.replay().stack_bytes(&tr.frames).unwrap(),
+            cam,
+            "slot {slot}"
+        );
+        if slot + 1 < seen.len() {
+            let next = t.replay().stack_bytes(&tr.next_frames).unwrap();
+            assert_eq!(&next, &seen[slot + 1], "next of slot {slot}");
+            assert_eq!(tr.next_frames, t.replay().get(slot + 1).frames);
+            assert_eq!(
+                tr.next_frames[..3],
+                tr.frames[1..],
+                "stacks overlap by three"
+            );
+        }
+    }
+    // 60 transitions hold 120 stacks of 4 frames but only the 61 distinct frames.
+    assert_eq!(t.replay().frame_count(), 61);
+}
+
+#[test]
+fn the_target_network_follows_the_online_one_only_at_sync() {
+    let mut t = Trainer::new(smoke(2_000), 1, &Device::Cpu).unwrap();
+    while t.learner().updates() < 3 {
+        t.step_once().unwrap();
+    }
+    let slots: Vec<usize> = (0..8).collect();
+    let b = t.batch(&slots, vec![1.0; 8]).unwrap();
+    let online = |t: &Trainer| {
+        t.learner()
+            .q_values(&b.next_images, &b.next_vectors, 8)
+            .unwrap()
+    };
+    let (state, _) = t.learner().state().unwrap();
+    let differs = |s: &std::collections::HashMap<String, candle_core::Tensor>| {
+        s.keys().filter(|k| k.starts_with("online.")).any(|k| {
+            let tk = k.replacen("online.", "target.", 1);
+            let d: f32 = (&s[k] - &s[&tk])
+                .unwrap()
+                .abs()
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .to_scalar()
+                .unwrap();
+            d > 0.0
+        })
+    };
+    assert!(
+        differs(&state),
+        "updates moved the online net away from the target"
+    );
+    t.learner.sync_target().unwrap();
+    let (state, _) = t.learner().state().unwrap();
+    assert!(!differs(&state));
+    let before = online(&t);
+    assert_eq!(before, online(&t));
+}
+
+#[test]
+fn the_loss_decreases_on_a_fixed_batch() {
+    let mut t = Trainer::new(smoke(1_000), 2, &Device::Cpu).unwrap();
+    for _ in 0..64 {
+        t.step_once().unwrap();
+    }
+    let slots: Vec<usize> = (0..32).collect();
+    let b = t.batch(&slots, vec![1.0; 32]).unwrap();
+    let first = t.learner.eval_loss(&b).unwrap();
+    for _ in 0..30 {
+        t.learner.update(&b).unwrap();
+    }
+    let last = t.learner.eval_loss(&b).unwrap();
+    assert!(last < 0.5 * first, "loss {first} -> {last}");
+}
+
+#[test]
+fn a_checkpoint_round_trips_and_resume_ends_where_an_uninterrupted_run_does() {
+    let cfg = smoke(700);
+    let dev = Device::Cpu;
+    let mut straight = Trainer::new(cfg.clone(), 9, &dev).unwrap();
+    while !straight.done() {
+        straight.step_once().unwrap();
+    }
+    let mut first = Trainer::new(cfg, 9, &dev).unwrap();
+    while first.step < 450 {
+        first.step_once().unwrap();
+    }
+    let bytes = checkpoint::to_bytes(&first).unwrap();
+    let mut resumed = checkpoint::from_bytes(&bytes, &dev).unwrap();
+    assert_eq!(checkpoint::to_bytes(&resumed).unwrap(), bytes, "round trip");
+    assert_eq!(params(&resumed), params(&first));
+    drop(first);
+    while !resumed.done() {
+        resumed.step_once().unwrap();
+    }
+    assert_eq!(resumed.journeys, straight.journeys);
+    assert_eq!(resumed.replay(), straight.replay());
+    assert_eq!(params(&resumed), params(&straight), "bit-identical weights");
+    assert!(checkpoint::from_bytes(&bytes[..bytes.len() / 2], &dev).is_err());
+}
