@@ -25,6 +25,8 @@ struct Cli {
 enum Command {
     /// Run the world (and the ego, given a scenario) and write its trajectory as CSV.
     Simulate(cmd::simulate::Args),
+    /// Render what the ego's camera sees along a run: frames, network inputs, contact sheet.
+    Camera(cmd::camera::Args),
     /// Energy of a speed trace (CSV rows `t,v`) under VT-CPEM for the 2013 Leaf.
     Energy(cmd::energy::Args),
     /// The paper's experiment: every (scenario, policy, seed), then tables and plots.
@@ -40,6 +42,7 @@ enum Command {
 fn run() -> anyhow::Result<()> {
     match Cli::parse().command {
         Command::Simulate(args) => cmd::simulate::run(args),
+        Command::Camera(args) => cmd::camera::run(args),
         Command::Energy(args) => cmd::energy::run(args),
         Command::Eval(args) => cmd::eval::run(args),
         Command::Train(args) => cmd::train::run(args),

@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod bench;
+pub mod camera;
 pub mod energy;
 pub mod eval;
 pub mod export;
