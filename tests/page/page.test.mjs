@@ -105,7 +105,7 @@ test('C30S20 at top speed ends with a results table of finite numbers, no consol
     await page.click('#play');
     await page.waitForTimeout(4000);
     const stats = await page.evaluate(() => window.ecodrive.stats);
-    console.log(`# page: ${stats.fps.toFixed(1)} fps at 1x on ${stats.backend}; decision ${JSON.stringify(stats.decisionMs)}`);
+    console.log(`# page: ${stats.fps.toFixed(1)} fps at 1x on ${stats.backend}; work per frame (ms) ${JSON.stringify(stats.workMs)}; decision ${JSON.stringify(stats.decisionMs)}`);
     await page.screenshot({ path: join(shots, 'c30s20-1x.png') });
   } finally {
     await browser.close();

@@ -7,12 +7,14 @@ use std::rc::Rc;
 
 use ecodrive_core::baselines::{GraphPolicy, IdmPolicy};
 use ecodrive_core::camera::{self, Renderer, Scene};
+use ecodrive_core::network::{NetworkAgent, NetworkSource, Weights};
 use ecodrive_core::world::{DT, EgoStatus, Phase, RunMetrics, Side};
 use ecodrive_core::{Policy, Scenario, WorldConfig};
 use serde::Serialize;
 use wasm_bindgen::prelude::*;
 
 use crate::session::{Comparison, Run};
+use crate::timing::{DecisionStats, Timed};
 use crate::you::{KeyboardDriver, Pedals};
 
 /// How each run is labelled and coloured, in the page's order (the charts, the legend and
@@ -151,24 +153,90 @@ pub fn color_of(policy: &str) -> &'static str {
     }
 }
 
+/// A trained policy loaded from the bytes the page fetched (`www/policy/`).
+#[wasm_bindgen]
+pub struct PolicyWeights {
+    weights: Weights,
+}
+
+#[derive(Serialize)]
+#[serde(rename_all = "camelCase")]
+struct PolicyInfo {
+    preset: String,
+    steps: u64,
+    seed: u64,
+    commit: String,
+    parameters: usize,
+    uses_camera: bool,
+}
+
+/// Loads a policy from its manifest (JSON text) and safetensors bytes; throws with the
+/// reason when they do not fit this build.
+#[wasm_bindgen(js_name = loadPolicy)]
+pub fn load_policy(manifest: &str, safetensors: &[u8]) -> Result<PolicyWeights, JsError> {
+    Ok(PolicyWeights {
+        weights: load_weights(manifest, safetensors)?,
+    })
+}
+
+/// The network of `loadPolicy`, on candle's CPU device (also used natively by tests).
+pub fn load_weights(manifest: &str, safetensors: &[u8]) -> ecodrive_core::Result<Weights> {
+    Weights::from_bytes(manifest, safetensors, &candle_core::Device::Cpu)
+}
+
+impl PolicyWeights {
+    pub fn from_weights(weights: Weights) -> Self {
+        Self { weights }
+    }
+
+    /// A fresh hybrid agent around this network, its decisions timed.
+    fn agent(&self, cfg: &WorldConfig) -> (Box<dyn Policy>, Rc<Cell<DecisionStats>>) {
+        let source = NetworkSource::new(self.weights.net.clone(), candle_core::Device::Cpu);
+        let every = cfg.ego.decision_every;
+        let (timed, stats) = Timed::new(NetworkAgent::new(source, every), every);
+        (Box::new(timed), stats)
+    }
+}
+
+#[wasm_bindgen]
+impl PolicyWeights {
+    /// `{ preset, steps, seed, commit, parameters, usesCamera }` from the manifest.
+    pub fn describe(&self) -> Result<JsValue, JsError> {
+        let m = &self.weights.manifest;
+        to_js(&PolicyInfo {
+            preset: m.preset.clone(),
+            steps: m.steps,
+            seed: m.seed,
+            commit: m.commit.clone(),
+            parameters: m.net.parameter_count(),
+            uses_camera: self.weights.net.uses_camera(),
+        })
+    }
+}
+
 /// The comparison session the page drives: one call per animation frame to step, then
 /// reads of state, traces, metrics and camera frames.
 #[wasm_bindgen]
 pub struct Session {
     inner: Comparison,
     keys: Option<Rc<Cell<Pedals>>>,
+    decisions: Option<Rc<Cell<DecisionStats>>>,
     renderer: Renderer,
     scene: Option<Scene>,
 }
 
 impl Session {
-    /// Builds a session (also used natively by tests).
+    /// Builds a session (also used natively by tests); HRL runs when `policy` is given.
     pub fn build(
         options: &SessionOptions,
-        hrl: Option<Box<dyn Policy>>,
+        policy: Option<&PolicyWeights>,
     ) -> ecodrive_core::Result<Self> {
         let scenario: Scenario = options.scenario.parse()?;
         let cfg = config_for(options.demand);
+        let (hrl, decisions) = match policy.map(|p| p.agent(&cfg)) {
+            Some((agent, stats)) => (Some(agent), Some(stats)),
+            None => (None, None),
+        };
         let (you, keys) = if options.drive {
             let (d, k) = KeyboardDriver::new();
             (Some(d), Some(k))
@@ -184,6 +252,7 @@ impl Session {
         Ok(Self {
             inner,
             keys,
+            decisions,
             renderer: Renderer::new(),
             scene: None,
         })
@@ -205,12 +274,42 @@ impl Session {
 
 #[wasm_bindgen]
 impl Session {
-    /// `options`: `{ scenario: "C30S20", seed: 7, demand?: 360, drive?: false }`.
+    /// `options`: `{ scenario: "C30S20", seed: 7, demand?: 360, drive?: false }`; Graph and
+    /// IDM (and the keyboard's ego when `drive`).
     #[wasm_bindgen(constructor)]
     pub fn new(options: JsValue) -> Result<Session, JsError> {
-        let options: SessionOptions = serde_wasm_bindgen::from_value(options)
-            .map_err(|e| JsError::new(&format!("session options: {e}")))?;
-        Ok(Self::build(&options, None)?)
+        Ok(Self::build(&parse_options(options)?, None)?)
+    }
+
+    /// As `new`, with the trained policy (from `loadPolicy`) driving a third, HRL ego.
+    #[wasm_bindgen(js_name = withPolicy)]
+    pub fn with_policy(options: JsValue, policy: &PolicyWeights) -> Result<Session, JsError> {
+        Ok(Self::build(&parse_options(options)?, Some(policy))?)
+    }
+
+    /// The HRL policy's decision times so far: `{ count, meanMs, maxMs }`, or null without
+    /// a policy. A decision is one physics step where the agent renders its camera frame,
+    /// preprocesses it and runs the network.
+    #[wasm_bindgen(js_name = decisionStats)]
+    pub fn decision_stats(&self) -> Result<JsValue, JsError> {
+        #[derive(Serialize)]
+        #[serde(rename_all = "camelCase")]
+        struct Out {
+            count: u64,
+            mean_ms: f64,
+            max_ms: f64,
+        }
+        match &self.decisions {
+            Some(d) => {
+                let s = d.get();
+                to_js(&Out {
+                    count: s.count,
+                    mean_ms: s.mean_ms(),
+                    max_ms: s.max_ms,
+                })
+            }
+            None => Ok(JsValue::NULL),
+        }
     }
 
     /// Advances every unfinished run by `steps` physics steps of 0.02 s.
@@ -388,6 +487,11 @@ impl Session {
         keys.set(p);
         Ok(())
     }
+}
+
+fn parse_options(options: JsValue) -> Result<SessionOptions, JsError> {
+    serde_wasm_bindgen::from_value(options)
+        .map_err(|e| JsError::new(&format!("session options: {e}")))
 }
 
 /// Phase spans from world step `entry` for `seconds`, jumping phase to phase.

@@ -7,6 +7,7 @@
 pub mod api;
 pub mod scene;
 pub mod session;
+pub mod timing;
 #[cfg(target_arch = "wasm32")]
 mod view;
 pub mod you;

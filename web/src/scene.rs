@@ -56,8 +56,10 @@ const UPSTREAM: f64 = -4.0;
 const DOWNSTREAM: f64 = 6.0;
 /// Left room for the strip's label, px.
 const LABEL_ROOM: f32 = 0.0;
-/// Fraction of a strip's height the road takes; the rest is verge and the signal mast.
-const ROAD_FILL: f32 = 0.74;
+/// Fractions of a strip's height: the top verge (room for the page's label and the
+/// signal head), the road, and the rest is the bottom verge.
+const TOP_VERGE: f32 = 0.2;
+const ROAD_FILL: f32 = 0.72;
 
 /// Where strip `i` of `n` lies in a `width` x `height` canvas: (top, height) in px.
 pub fn strip(i: usize, n: usize, height: f32) -> (f32, f32) {
@@ -132,7 +134,7 @@ fn road_strip(out: &mut Vec<Rect>, run: &StripInput<'_>, top: f32, h: f32, width
     let f = Frame {
         x0: left,
         sx: (width - left - MARGIN) / span as f32,
-        road_top: top + h * (1.0 - ROAD_FILL) * 0.5,
+        road_top: top + h * TOP_VERGE,
         sy: h * ROAD_FILL / road_w as f32,
     };
     let end = road.exit + DOWNSTREAM;

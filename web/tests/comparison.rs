@@ -3,8 +3,10 @@
 //! see `session::tests::lockstep_runs_equal_separate_episodes`). Runs natively under
 //! `cargo test` and in headless Chromium under `wasm-pack test`.
 
+use ecodrive_core::network::weights::to_safetensors;
+use ecodrive_core::network::{Manifest, Preset, QNetwork};
 use ecodrive_core::world::RunMetrics;
-use ecodrive_web::api::{Session, SessionOptions};
+use ecodrive_web::api::{PolicyWeights, Session, SessionOptions, load_weights};
 
 #[cfg(target_arch = "wasm32")]
 use wasm_bindgen_test::*;
@@ -42,6 +44,17 @@ const GOLDEN: [(&str, RunMetrics); 2] = [
         },
     ),
 ];
+/// The HRL ego driven by [`seeded_policy`]'s network, natively.
+const HRL_SEEDED: RunMetrics = RunMetrics {
+    energy_kj: 844.8300889702545,
+    energy_regen_kj: 363.8956569148908,
+    travel_time_s: 108.6875424123546,
+    stops: 7,
+    lane_changes: 0,
+    collisions: 0,
+    red_light_violations: 0,
+    completed: true,
+};
 const GRAPH_ENERGY: f64 = 320.70471837306127;
 const GRAPH_REGEN: f64 = 271.3444353387296;
 const GRAPH_TIME: f64 = 55.615984382526406;
@@ -49,14 +62,24 @@ const IDM_ENERGY: f64 = 348.2455011200537;
 const IDM_REGEN: f64 = 282.6357343863635;
 const IDM_TIME: f64 = 55.59300889007155;
 
-fn run_to_completion() -> Vec<(&'static str, RunMetrics)> {
+/// A network that drives the same everywhere: the `cpu` preset initialised from a fixed
+/// seed (ChaCha8), through the page's loading path.
+fn seeded_policy() -> PolicyWeights {
+    let cfg = Preset::Cpu.net();
+    let (_, map) = QNetwork::init(&cfg, 99, &candle_core::Device::Cpu).unwrap();
+    let manifest = Manifest::new("cpu", cfg, 0, 99, "test").to_json().unwrap();
+    let bytes = to_safetensors(&map).unwrap();
+    PolicyWeights::from_weights(load_weights(&manifest, &bytes).unwrap())
+}
+
+fn run_to_completion(policy: Option<&PolicyWeights>) -> Vec<(&'static str, RunMetrics)> {
     let options = SessionOptions {
         scenario: "C30S20".into(),
         seed: 7,
         demand: None,
         drive: false,
     };
-    let mut session = Session::build(&options, None).unwrap();
+    let mut session = Session::build(&options, policy).unwrap();
     // Batches of uneven size, as animation frames at top speed give.
     let mut n = 7;
     while !session.done() {
@@ -73,10 +96,18 @@ fn run_to_completion() -> Vec<(&'static str, RunMetrics)> {
 
 #[cfg_attr(target_arch = "wasm32", wasm_bindgen_test)]
 #[cfg_attr(not(target_arch = "wasm32"), test)]
-fn three_way_comparison_matches_the_native_evaluation() {
-    let got = run_to_completion();
+fn baselines_match_the_native_evaluation() {
+    assert_eq!(run_to_completion(None), GOLDEN);
+}
+
+#[cfg_attr(target_arch = "wasm32", wasm_bindgen_test)]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn three_way_comparison_with_a_network_matches_the_native_run() {
+    let got = run_to_completion(Some(&seeded_policy()));
     for (p, m) in &got {
         println!("{p}: {m:?}");
     }
-    assert_eq!(got, GOLDEN);
+    assert_eq!(got[0].0, "hrl");
+    assert_eq!(got[1..], GOLDEN);
+    assert_eq!(got[0].1, HRL_SEEDED);
 }

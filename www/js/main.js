@@ -84,12 +84,13 @@ function scenarioName() {
 function restart() {
   const drive = $('drive').checked;
   try {
-    const next = new Session({
+    const options = {
       scenario: scenarioName(),
       seed: Number($('seed').value) >>> 0,
       demand: Number($('demand').value),
       drive,
-    }, policy);
+    };
+    const next = policy ? Session.withPolicy(options, policy) : new Session(options);
     session?.free();
     session = next;
   } catch (e) {
@@ -229,21 +230,35 @@ function updateLive(state) {
   });
 }
 
+/** Mean milliseconds per frame of each part of the page's work (exponential average). */
+const work = { step: 0, road: 0, camera: 0, charts: 0, total: 0 };
+stats.workMs = work;
+function timed(part, f) {
+  const t0 = performance.now();
+  const out = f();
+  work[part] = 0.95 * work[part] + 0.05 * (performance.now() - t0);
+  return out;
+}
+
 function draw(force = false) {
   fitCanvas($('road'));
-  if (view) view.render(session, Math.min(1, acc));
+  if (view) timed('road', () => view.render(session, Math.min(1, acc)));
   const state = session.state();
   updateLive(state);
   const now = performance.now();
   pullTraces();
-  if (force || now - lastChart > 100 || session.done()) {
-    drawCharts(state);
-    lastChart = now;
-  }
+  timed('charts', () => {
+    if (force || now - lastChart > 100 || session.done()) {
+      drawCharts(state);
+      lastChart = now;
+    }
+  });
   const speed = $('speed').value;
-  if (force || speed === 'max' || Number(speed) <= 8 || frameNo % 3 === 0) drawCamera();
-  const d = session.decisionStats?.();
-  if (d) stats.decisionMs = d;
+  timed('camera', () => {
+    if (force || speed === 'max' || Number(speed) <= 8 || frameNo % 3 === 0) drawCamera();
+  });
+  const d = session.decisionStats();
+  stats.decisionMs = d ?? null;
 }
 
 function advance(dt) {
@@ -276,9 +291,11 @@ function frame(now) {
         stats.fps = (frameTimes.length - 1) / ((frameTimes.at(-1) - frameTimes[0]) / 1000);
       }
       stats.frames++;
-      advance(dt);
+      timed('step', () => advance(dt));
     }
+    const t0 = performance.now();
     if (session) draw();
+    work.total = 0.95 * work.total + 0.05 * (performance.now() - t0 + work.step);
     if (session && session.done() && !resultsShown) {
       resultsShown = true;
       stats.done = true;
@@ -301,12 +318,12 @@ function setPlaying(on) {
 }
 
 async function fetchPolicy() {
-  // The trainer ships its policy as www/policy/manifest.json + the safetensors it names.
+  // The trainer ships its policy as www/policy/manifest.json + policy.safetensors (ecodrive export).
   try {
     const res = await fetch('policy/manifest.json', { cache: 'no-cache' });
     if (!res.ok) return null;
     const manifest = await res.text();
-    const file = JSON.parse(manifest).weights ?? 'weights.safetensors';
+    const file = 'policy.safetensors';
     const bin = await fetch(`policy/${file}`, { cache: 'no-cache' });
     if (!bin.ok) throw new Error(`policy/${file}: HTTP ${bin.status}`);
     const bytes = new Uint8Array(await bin.arrayBuffer());
