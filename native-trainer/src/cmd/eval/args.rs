@@ -126,8 +126,8 @@ mod tests {
 
     #[test]
     fn idm_comes_first_and_repeats_go() {
-        let given = [PolicyName::Idm, PolicyName::Idm];
-        assert_eq!(canonical_order(&given), [PolicyName::Idm]);
+        let given = [PolicyName::Hrl, PolicyName::Idm, PolicyName::Hrl];
+        assert_eq!(canonical_order(&given), [PolicyName::Idm, PolicyName::Hrl]);
     }
 
     #[test]

@@ -15,7 +15,7 @@ use ecodrive_core::Scenario;
 
 pub use args::{ScenarioList, Seeds};
 
-use crate::cmd::policies::PolicyName;
+use crate::cmd::policies::{PolicyName, load_hrl_weights};
 use crate::cmd::simulate::load_config;
 use crate::io::write_atomic;
 use runs::{Job, RunRecord};
@@ -53,10 +53,13 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<()> {
     let cfg = load_config(args.config.as_ref())?;
-    if let Some(w) = &args.weights {
-        crate::cmd::policies::load_hrl_weights(w)?;
-    }
     let policies = args::canonical_order(&args.policies);
+    match (policies.contains(&PolicyName::Hrl), &args.weights) {
+        (true, Some(path)) => load_hrl_weights(path)?,
+        (true, None) => anyhow::bail!("--policies hrl needs the trained network: --weights FILE"),
+        (false, Some(_)) => anyhow::bail!("--weights is for the hrl policy; add hrl to --policies"),
+        (false, None) => {}
+    }
     let scenarios = args.scenarios.0;
     let seeds = args.seeds.0;
     let jobs: Vec<Job> = scenarios
