@@ -119,6 +119,15 @@ fn bad_arguments_are_clear_errors() {
             vec!["--policies", "idm", "--diagrams", "X"],
             "invalid scenario",
         ),
+        (vec!["--policies", "idm,hrl"], "--weights FILE"),
+        (
+            vec!["--policies", "hrl", "--weights", "/nonexistent/w"],
+            "/nonexistent",
+        ),
+        (
+            vec!["--policies", "idm", "--weights", "w.safetensors"],
+            "add hrl",
+        ),
     ] {
         let mut all = args.clone();
         all.extend(["--out", out]);
