@@ -63,7 +63,7 @@ pub(super) fn draw(r: &mut Renderer, road: &RoadGeometry, eye: (f64, f64)) {
             let jitter = (h % 1000) as f64 / 1000.0 - 0.5;
             let (y, x) = (y + jitter * 1.6, x + jitter * 4.0);
             let size = 0.85 + ((h >> 12) % 300) as f64 / 1000.0;
-            tree(r, x, y, size, LEAVES[(h >> 20) as usize % 3], eye);
+            tree(r, x, y, size, LEAVES[((h >> 20) % 3) as usize], eye);
         }
     }
 }
