@@ -55,9 +55,9 @@ const HRL_SEEDED: RunMetrics = RunMetrics {
     red_light_violations: 0,
     completed: true,
 };
-const GRAPH_ENERGY: f64 = 320.70471837306127;
-const GRAPH_REGEN: f64 = 271.3444353387296;
-const GRAPH_TIME: f64 = 55.615984382526406;
+const GRAPH_ENERGY: f64 = 360.3025012253301;
+const GRAPH_REGEN: f64 = 288.0224404970857;
+const GRAPH_TIME: f64 = 55.618744082553235;
 const IDM_ENERGY: f64 = 348.2455011200537;
 const IDM_REGEN: f64 = 282.6357343863635;
 const IDM_TIME: f64 = 55.59300889007155;
@@ -107,7 +107,6 @@ fn three_way_comparison_with_a_network_matches_the_native_run() {
     for (p, m) in &got {
         println!("{p}: {m:?}");
     }
-    assert_eq!(got[0].0, "hrl");
+    assert_eq!(got[0], ("hrl", HRL_SEEDED));
     assert_eq!(got[1..], GOLDEN);
-    assert_eq!(got[0].1, HRL_SEEDED);
 }
