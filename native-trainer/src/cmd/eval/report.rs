@@ -141,6 +141,9 @@ fn per_scenario(s: &Summary, scenarios: &[Scenario], metric: Metric) -> String {
 /// entry time C and over every scenario; beside it the paper's figure where the pair and
 /// the scenario set are the paper's.
 fn averages(s: &Summary, scenarios: &[Scenario], metrics: &[Metric]) -> String {
+    if s.pairs().is_empty() {
+        return "Improvements need at least two policies.\n".into();
+    }
     let (cs, _) = axes(scenarios);
     let full_grid = scenarios.len() == Scenario::grid().len()
         && Scenario::grid().iter().all(|g| scenarios.contains(g));
