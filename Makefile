@@ -59,7 +59,11 @@ demo: pkg
 ## The main job: the paper's experiment (see README).
 experiment:
 	$(CARGO) build --release -p ecodrive-trainer
-	./target/release/ecodrive eval --policies idm,graph --scenarios all --seeds 1..10 --out $(EXPERIMENT_OUT)
+	# Train the cpu preset (continues an interrupted run), then export its network.
+	resume=$$([[ -f $(EXPERIMENT_OUT)/train/checkpoint.bin ]] && echo --resume || true)
+	./target/release/ecodrive train --preset cpu --out $(EXPERIMENT_OUT)/train $$resume
+	./target/release/ecodrive export --run $(EXPERIMENT_OUT)/train --out $(EXPERIMENT_OUT)/policy
+	./target/release/ecodrive eval --policies idm,graph,hrl --weights $(EXPERIMENT_OUT)/policy --scenarios all --seeds 1..10 --out $(EXPERIMENT_OUT)
 
 ## Benchmarks (figures in docs/).
 bench:

@@ -133,3 +133,91 @@ fn a_checkpoint_round_trips_and_resume_ends_where_an_uninterrupted_run_does() {
     assert_eq!(params(&resumed), params(&straight), "bit-identical weights");
     assert!(checkpoint::from_bytes(&bytes[..bytes.len() / 2], &dev).is_err());
 }
+
+/// Greedy return of the trained network on a fixed scenario and traffic seed.
+fn greedy_return(t: &Trainer, scenario: ecodrive_core::Scenario, seed: u64) -> f64 {
+    use ecodrive_core::agent::{Env, EnvConfig};
+    use ecodrive_core::camera::Camera;
+    let mut env = Env::new(EnvConfig::default()).unwrap();
+    let mut obs = env.reset(seed, Some(scenario)).unwrap();
+    let mut cam = Camera::new(env.config().world.ego.decision_every);
+    cam.reset(env.world().unwrap()).unwrap();
+    let mut ret = 0.0;
+    loop {
+        let flat: Vec<f32> = obs.vectors.iter().flatten().copied().collect();
+        let img = ecodrive_core::network::agent::stack_to_f32(cam.tensor());
+        let a = t.learner().greedy(&img, &flat).unwrap();
+        let s = env.step(a).unwrap();
+        ret += s.reward;
+        if s.terminated || s.truncated {
+            return ret;
+        }
+        cam.keep(env.world().unwrap()).unwrap();
+        obs = s.obs;
+    }
+}
+
+fn random_return(scenario: ecodrive_core::Scenario, seed: u64) -> f64 {
+    use ecodrive_core::agent::{ActionSource, Env, EnvConfig, RandomActions};
+    let mut env = Env::new(EnvConfig::default()).unwrap();
+    let mut obs = env.reset(seed, Some(scenario)).unwrap();
+    let mut src = RandomActions::new(seed);
+    let mut ret = 0.0;
+    loop {
+        let s = env.step(src.pick(&obs).index()).unwrap();
+        ret += s.reward;
+        if s.terminated || s.truncated {
+            return ret;
+        }
+        obs = s.obs;
+    }
+}
+
+/// A smoke run end to end: journeys logged, weights exported, and the hybrid agent around
+/// the exported network drives a scenario with no collision and no red-light entry (a
+/// smoke-sized network may well dawdle into the time limit: the rules guarantee safety,
+/// not progress).
+#[test]
+fn a_smoke_run_trains_exports_and_drives_safely() {
+    use ecodrive_core::network::{Manifest, NetworkAgent, NetworkSource, Weights};
+    use ecodrive_core::{Scenario, World, WorldConfig};
+    let mut t = Trainer::new(smoke(2_500), 4, &Device::Cpu).unwrap();
+    while !t.done() {
+        t.step_once().unwrap();
+    }
+    assert!(!t.journeys.is_empty());
+    assert!(t.last_loss.is_some_and(f32::is_finite));
+    let map = t.learner.online_map().unwrap();
+    let bytes = ecodrive_core::network::weights::tensors_to_safetensors(&map).unwrap();
+    let manifest = Manifest::new("smoke", t.cfg.net.clone(), t.step, 4, "test");
+    let w = Weights::from_bytes(&manifest.to_json().unwrap(), &bytes, &Device::Cpu).unwrap();
+    let cfg = WorldConfig::default();
+    let scenario: Scenario = "C30S20".parse().unwrap();
+    let mut world = World::new(
+        &cfg,
+        Some(scenario.entry()),
+        &mut crate::cmd::policies::seeded(3),
+    )
+    .unwrap();
+    let mut agent = NetworkAgent::new(NetworkSource::new(w.net, Device::Cpu), 4);
+    ecodrive_core::policy::run_episode(&mut world, &mut agent, |_| {});
+    let m = world.ego_run().unwrap().metrics();
+    assert_eq!((m.collisions, m.red_light_violations), (0, 0));
+    assert_eq!(agent.agent().source().failures, 0);
+}
+
+/// A short `cpu`-preset run beats uniformly random actions on a fixed scenario. Minutes
+/// on two cores: `cargo test --release -p ecodrive-trainer -- --ignored beats_random`.
+#[test]
+#[ignore = "trains the cpu preset for a few minutes"]
+fn a_short_cpu_training_beats_random_actions() {
+    let cfg = TrainConfig::preset(Preset::Cpu).with_steps(6_000);
+    let mut t = Trainer::new(cfg, 1, &Device::Cpu).unwrap();
+    while !t.done() {
+        t.step_once().unwrap();
+    }
+    let scenario = "C10S30".parse().unwrap();
+    let trained = greedy_return(&t, scenario, 5);
+    let random = random_return(scenario, 5);
+    assert!(trained > random, "trained {trained} vs random {random}");
+}
