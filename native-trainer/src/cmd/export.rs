@@ -63,11 +63,7 @@ fn write(part: &PolicyPart, out: &Path) -> Result<()> {
 
 /// The trainer's current network into `out` (the end of `ecodrive train`).
 pub fn write_policy(t: &Trainer, out: &Path) -> Result<()> {
-    let (all, _) = t.learner().state()?;
-    let tensors = all
-        .into_iter()
-        .filter_map(|(k, v)| k.strip_prefix("online.").map(|k| (k.to_string(), v)))
-        .collect();
+    let tensors = t.learner().online_map()?;
     let part = PolicyPart {
         cfg: t.cfg.clone(),
         seed: t.seed,

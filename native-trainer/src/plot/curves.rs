@@ -49,7 +49,9 @@ pub fn curves(path: &Path, title: &str, panels: &[Curve]) -> Result<()> {
             let finite: Vec<f64> = c.values.iter().copied().filter(|v| v.is_finite()).collect();
             let (lo, hi) = finite
                 .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                    (a.min(v), b.max(v))
+                });
             let (lo, hi) = if lo.is_finite() && hi > lo {
                 (lo, hi)
             } else if lo.is_finite() {

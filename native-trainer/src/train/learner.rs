@@ -190,6 +190,14 @@ impl Learner {
         })
     }
 
+    /// The online network's parameters by name.
+    pub fn online_map(&self) -> Result<HashMap<String, Tensor>> {
+        Ok(named_vars(&self.online_vars)?
+            .into_iter()
+            .map(|(k, v)| (k, v.as_tensor().clone()))
+            .collect())
+    }
+
     /// Copies the online weights into the target network.
     pub fn sync_target(&mut self) -> Result<()> {
         let src = named_vars(&self.online_vars)?;

@@ -236,7 +236,7 @@ impl Trainer {
             scenario: self
                 .env
                 .scenario()
-                .map(|c| c.to_string())
+                .map(|c| format!("C{:.1}S{:.1}", c.cycle_second, c.speed_kph))
                 .unwrap_or_default(),
             epsilon: self.cfg.epsilon(self.step),
             avg_speed_kph: self.ep.v_sum / n * 3.6,
