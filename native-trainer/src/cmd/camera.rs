@@ -16,7 +16,7 @@ use ecodrive_core::{Scenario, WorldConfig};
 
 use crate::cmd::policies::{PolicyName, make_policy, seeded};
 use crate::cmd::simulate::load_config;
-use crate::io::write_atomic;
+use crate::io::{png_rgb, write_atomic};
 use sheet::Tile;
 
 #[derive(clap::Args)]
@@ -146,7 +146,7 @@ fn finish(
         .collect();
     let (w, h, rgb) = sheet::contact_sheet(&tiles);
     let sheet_path = args.out.join("approach.png");
-    write_atomic(&sheet_path, &sheet::png(w, h, &rgb)?)?;
+    write_atomic(&sheet_path, &png_rgb(w, h, &rgb)?)?;
     println!(
         "{kept_all} frames kept ({rendered} rendered), {written} written to {out}, contact sheet {sheet} ({n} of {approach} approach frames)",
         kept_all = kept + 1,
@@ -174,12 +174,12 @@ fn write_frames(dir: &Path, k: usize, cam: &Camera) -> Result<()> {
     let (w, h) = (WIDTH as u32, HEIGHT as u32);
     write_atomic(
         &dir.join(format!("frame_{k:05}.png")),
-        &sheet::png(w, h, frame)?,
+        &png_rgb(w, h, frame)?,
     )?;
     let side = INPUT_SIZE as u32;
     write_atomic(
         &dir.join(format!("input_{k:05}.png")),
-        &sheet::png(side, side, &interleave(cam.input()))?,
+        &png_rgb(side, side, &interleave(cam.input()))?,
     )?;
     // The stack side by side, oldest on the left.
     let one = 3 * INPUT_PLANE;
@@ -201,6 +201,6 @@ fn write_frames(dir: &Path, k: usize, cam: &Camera) -> Result<()> {
     }
     write_atomic(
         &dir.join(format!("stack_{k:05}.png")),
-        &sheet::png(side * N_STACK as u32, side, &strip)?,
+        &png_rgb(side * N_STACK as u32, side, &strip)?,
     )
 }

@@ -53,17 +53,7 @@ fn render(
         draw(&root).with_context(|| format!("drawing {}", path.display()))?;
         root.present()?;
     }
-    let mut bytes = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut bytes, w, h);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        // Plots are flat colour: the best compression makes them several times smaller.
-        enc.set_compression(png::Compression::Best);
-        enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
-        enc.write_header()?.write_image_data(&rgb)?;
-    }
-    crate::io::write_atomic(path, &bytes)
+    crate::io::write_atomic(path, &crate::io::png_rgb(w, h, &rgb)?)
 }
 
 #[cfg(test)]

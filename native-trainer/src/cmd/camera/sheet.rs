@@ -1,7 +1,6 @@
 //! The contact sheet: frames in a grid, each with a caption and a swatch of the signal's
 //! phase, captions in a built-in 5x7 pixel font so the picture needs no font files.
 
-use anyhow::Result;
 use ecodrive_core::camera::{Frame, HEIGHT, WIDTH};
 use ecodrive_core::world::Phase;
 
@@ -44,18 +43,6 @@ pub fn contact_sheet(tiles: &[Tile]) -> (u32, u32, Vec<u8>) {
         img.text(x0 + 11, cy, &t.label, INK);
     }
     (w as u32, h as u32, img.px.concat())
-}
-
-/// PNG bytes of an 8-bit RGB image.
-pub fn png(w: u32, h: u32, rgb: &[u8]) -> Result<Vec<u8>> {
-    let mut bytes = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut bytes, w, h);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        enc.write_header()?.write_image_data(rgb)?;
-    }
-    Ok(bytes)
 }
 
 struct Image {
@@ -150,6 +137,6 @@ mod tests {
         let ink =
             (0..CAPTION).any(|dy| (0..60).any(|dx| px(GAP + 11 + dx, GAP + HEIGHT + dy) == INK));
         assert!(ink);
-        assert!(png(w, h, &rgb).is_ok());
+        assert!(crate::io::png_rgb(w, h, &rgb).is_ok());
     }
 }
