@@ -11,6 +11,7 @@ use super::controller::{Controller, Event};
 use super::manager::Mode;
 use super::obs::{Obs, VectorStack};
 use super::reward::{DecisionOutcome, RewardTerms, RewardWeights, lstr};
+use crate::camera::Camera;
 use crate::config::WorldConfig;
 use crate::ego::sensors::{Perception, perceive};
 use crate::error::{Error, Result};
@@ -24,6 +25,9 @@ pub struct EnvConfig {
     pub weights: RewardWeights,
     /// Range of the random entry speed of training resets, km/h (the spec's [10, 50]).
     pub entry_speed_kph: [f64; 2],
+    /// Render the front camera and put its select-stacked tensor in every observation (the
+    /// paper's agent); off for vector-only ablations and fast tests.
+    pub camera: bool,
 }
 
 impl Default for EnvConfig {
@@ -32,6 +36,7 @@ impl Default for EnvConfig {
             world: WorldConfig::default(),
             weights: RewardWeights::default(),
             entry_speed_kph: [10.0, 50.0],
+            camera: false,
         }
     }
 }
@@ -120,11 +125,16 @@ pub struct Env {
     stack: VectorStack,
     /// The ego's last perception, for the decision in which it leaves the road.
     last: Option<Perception>,
+    /// Renders one frame per decision (the kept frames) when the camera is on.
+    camera: Option<Camera>,
 }
 
 impl Env {
     pub fn new(cfg: EnvConfig) -> Result<Self> {
         cfg.validate()?;
+        let camera = cfg
+            .camera
+            .then(|| Camera::new(cfg.world.ego.decision_every));
         Ok(Self {
             cfg,
             world: None,
@@ -132,11 +142,18 @@ impl Env {
             controller: Controller::new(),
             stack: VectorStack::default(),
             last: None,
+            camera,
         })
     }
 
     pub fn config(&self) -> &EnvConfig {
         &self.cfg
+    }
+
+    /// The camera, when on: its newest kept frame ([`Camera::input`]) is what a replay
+    /// memory stores once and shares between overlapping stacks.
+    pub fn camera(&self) -> Option<&Camera> {
+        self.camera.as_ref()
     }
 
     /// The world of the current episode.
@@ -179,6 +196,9 @@ impl Env {
         self.controller.reset();
         self.stack.clear();
         self.stack.push(p.vector());
+        if let Some(cam) = self.camera.as_mut() {
+            cam.reset(&world)?;
+        }
         self.last = Some(p);
         self.world = Some(world);
         self.scenario = Some(scenario);
@@ -190,7 +210,8 @@ impl Env {
             .stack
             .frames()
             .ok_or_else(|| Error::Env("no observation before reset".into()))?;
-        Ok(Obs { vectors })
+        let image = self.camera.as_ref().map(|c| Box::from(c.tensor()));
+        Ok(Obs { vectors, image })
     }
 
     /// Runs one decision with the learned action `action` (an index in 0..13).
@@ -233,6 +254,9 @@ impl Env {
         let end = match perceive(world) {
             Some(p) => {
                 self.stack.push(p.vector());
+                if let Some(cam) = self.camera.as_mut() {
+                    cam.keep(world)?;
+                }
                 self.last = Some(p);
                 p
             }

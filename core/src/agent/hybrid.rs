@@ -75,7 +75,10 @@ impl<S: ActionSource> Policy for HybridAgent<S> {
         if self.steps.is_multiple_of(every) {
             self.stack.push(p.vector());
             if let Some(vectors) = self.stack.frames() {
-                let action = self.source.pick(&Obs { vectors });
+                let action = self.source.pick(&Obs {
+                    vectors,
+                    image: None,
+                });
                 self.controller.decide(action);
             }
         }

@@ -15,6 +15,9 @@ pub const STACK: usize = 4;
 pub struct Obs {
     /// The last [`STACK`] scaled observation vectors, oldest first.
     pub vectors: [[f32; OBS_LEN]; STACK],
+    /// The camera's select-stacked (3 STACK)x80x80 u8 tensor, oldest frame first, when the
+    /// camera is on (see [`crate::camera::Camera::tensor`]).
+    pub image: Option<Box<[u8]>>,
 }
 
 impl Obs {
@@ -82,6 +85,7 @@ mod tests {
         s.push(frame(5.0));
         let obs = Obs {
             vectors: s.frames().unwrap(),
+            image: None,
         };
         assert_eq!(
             obs.vectors,

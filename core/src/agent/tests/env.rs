@@ -144,3 +144,36 @@ fn the_agent_as_a_policy_drives_exactly_as_the_environment() {
     let env_events: Vec<Event> = events(&steps).copied().collect();
     assert_eq!(agent.events(), &env_events[..]);
 }
+
+#[test]
+fn camera_observations_are_the_kept_frames_stacked() {
+    use crate::camera::{Camera, TENSOR_LEN};
+    let mut cfg = EnvConfig::default();
+    cfg.camera = true;
+    let mut env = Env::new(cfg).unwrap();
+    let first = env.reset(3, Some("C30S20".parse().unwrap())).unwrap();
+    let image = first
+        .image
+        .as_deref()
+        .expect("camera on: an image in every observation");
+    assert_eq!(image.len(), TENSOR_LEN);
+    // The episode's first frame fills the stack.
+    let frame = TENSOR_LEN / 4;
+    assert!((1..4).all(|k| image[k * frame..(k + 1) * frame] == image[..frame]));
+    // A camera driven beside the env on the same world keeps the same frames.
+    let mut beside = Camera::new(env.config().world.ego.decision_every);
+    beside.reset(env.world().unwrap()).unwrap();
+    for _ in 0..30 {
+        let step = env.step(Action::KEEP.index()).unwrap();
+        beside.keep(env.world().unwrap()).unwrap();
+        let image = step.obs.image.as_deref().unwrap();
+        assert_eq!(image, beside.tensor());
+        assert_eq!(
+            &image[3 * frame..],
+            env.camera().unwrap().input().as_slice()
+        );
+    }
+    // Off by default: no rendering, no image.
+    let mut env = Env::new(EnvConfig::default()).unwrap();
+    assert!(env.reset(3, None).unwrap().image.is_none());
+}
