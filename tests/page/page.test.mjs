@@ -94,6 +94,8 @@ test('C30S20 at top speed ends with a results table of finite numbers, no consol
     // Every row but IDM's shows its improvement vs IDM.
     for (const r of rows.filter((r) => r[0] !== 'IDM')) assert.match(r[2], /^[+-]\d+\.\d%$/);
 
+    const full = await page.evaluate(() => window.ecodrive.stats.decisionMs);
+    console.log(`# page: HRL decisions over the whole C30S20 run: ${JSON.stringify(full)}`);
     await mkdir(shots, { recursive: true });
     await page.screenshot({ path: join(shots, 'c30s20.png'), fullPage: true });
     const errs = errors.filter((e) => shipped || !e.includes('/policy/'));

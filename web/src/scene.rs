@@ -172,7 +172,7 @@ fn road_strip(out: &mut Vec<Rect>, run: &StripInput<'_>, top: f32, h: f32, width
         0.0,
     ));
     signal_head(out, &f, run.world, top);
-    vehicles(out, &f, run, a);
+    vehicles(out, &f, run, a, (top, h));
 }
 
 fn lane_lines(out: &mut Vec<Rect>, f: &Frame, world: &World, end: f64) {
@@ -237,7 +237,7 @@ fn signal_head(out: &mut Vec<Rect>, f: &Frame, world: &World, top: f32) {
     }
 }
 
-fn vehicles(out: &mut Vec<Rect>, f: &Frame, run: &StripInput<'_>, a: f32) {
+fn vehicles(out: &mut Vec<Rect>, f: &Frame, run: &StripInput<'_>, a: f32, (top, h): (f32, f32)) {
     let road = run.world.road();
     let (len, half_w) = (road.vehicle_length, road.vehicle_width * 0.5);
     let r = (0.5 * half_w as f32 * f.sy).min(0.3 * len as f32 * f.sx);
@@ -264,8 +264,13 @@ fn vehicles(out: &mut Vec<Rect>, f: &Frame, run: &StripInput<'_>, a: f32) {
             out.push(f.rect(x - len, x - len + 0.6, y - half_w, y + half_w, BRAKE, 0.0));
         }
     }
-    // The ego last, on top, with a halo in its run's colour.
+    // The ego last, on top, with a halo in its run's colour and a faint mark across the
+    // strip, so the eye finds it among fifty cars.
     if let Some((x, y)) = ego {
+        let mx = f.px(x - len * 0.5);
+        let mut mark = Rect::new([mx - 1.0, top], [mx + 1.0, top + h], run.highlight, 0.0);
+        mark.color[3] = 0.35;
+        out.push(mark);
         let mut halo = f.rect(x - len, x, y - half_w, y + half_w, run.highlight, r + 4.0);
         halo.min = [halo.min[0] - 4.0, halo.min[1] - 4.0];
         halo.max = [halo.max[0] + 4.0, halo.max[1] + 4.0];
@@ -338,8 +343,8 @@ mod tests {
             .iter()
             .filter(|r| r.color[..3] == [0.2, 0.9, 0.4])
             .count();
-        // Halo and core, in each of the two strips.
-        assert_eq!(highlighted, 4);
+        // Mark, halo and core, in each of the two strips.
+        assert_eq!(highlighted, 6);
         let bodies: usize = s
             .runs()
             .iter()
