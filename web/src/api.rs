@@ -34,6 +34,19 @@ pub fn hex_color(hex: &str) -> [f32; 4] {
     [byte(1), byte(3), byte(5), 1.0]
 }
 
+/// The background types' body colours (`#rrggbb`, A B C D F), the camera's palette, for
+/// the page's legend.
+#[wasm_bindgen(js_name = vehicleColors)]
+pub fn vehicle_colors() -> Vec<String> {
+    ecodrive_core::world::VehicleType::ALL
+        .iter()
+        .map(|&t| {
+            let [r, g, b] = ecodrive_core::camera::palette::body(t).map(|c| c.round() as u8);
+            format!("#{r:02x}{g:02x}{b:02x}")
+        })
+        .collect()
+}
+
 /// What the page asks for.
 #[derive(Debug, Clone, serde::Deserialize)]
 #[serde(rename_all = "camelCase", deny_unknown_fields)]

@@ -10,7 +10,6 @@ const { Session, RoadView } = wasm;
 const $ = (id) => document.getElementById(id);
 const GRID_C = [0, 10, 20, 30, 40, 50];
 const GRID_S = [10, 20, 30, 40, 50];
-const TYPES = [['A', '#cc2c2c'], ['B', '#2c60d2'], ['C', '#ecc428'], ['D', '#9248ba'], ['F', '#189c92']];
 const PHASE_NAMES = { green: 0, yellow: 1, red: 2 };
 
 // What the page test and a curious reader can look at: window.ecodrive.
@@ -70,7 +69,9 @@ function fillScenarios() {
 }
 
 function fillLegend() {
-  const items = TYPES.map(([t, c]) => `<span><i style="background:${c}"></i>type ${t}</span>`);
+  // The camera's palette, from Rust, so the legend always matches what is drawn.
+  const colors = wasm.vehicleColors();
+  const items = ['A', 'B', 'C', 'D', 'F'].map((t, i) => `<span><i style="background:${colors[i]}"></i>type ${t}</span>`);
   items.push('<span><i style="background:#eee;box-shadow:0 0 0 2px #aaa"></i>the ego (halo in its driver\'s colour)</span>');
   items.push('<span><i style="background:#ff2914"></i>brake lights</span>');
   $('legend').innerHTML = items.join('');
