@@ -134,7 +134,8 @@ fn a_checkpoint_round_trips_and_resume_ends_where_an_uninterrupted_run_does() {
     assert!(checkpoint::from_bytes(&bytes[..bytes.len() / 2], &dev).is_err());
 }
 
-/// Greedy return of the trained network on a fixed scenario and traffic seed.
+/// Mean LSTR reward per decision of the trained network's greedy actions on a fixed
+/// scenario and traffic seed.
 fn greedy_return(t: &Trainer, scenario: ecodrive_core::Scenario, seed: u64) -> f64 {
     use ecodrive_core::agent::{Env, EnvConfig};
     use ecodrive_core::camera::Camera;
@@ -142,32 +143,33 @@ fn greedy_return(t: &Trainer, scenario: ecodrive_core::Scenario, seed: u64) -> f
     let mut obs = env.reset(seed, Some(scenario)).unwrap();
     let mut cam = Camera::new(env.config().world.ego.decision_every);
     cam.reset(env.world().unwrap()).unwrap();
-    let mut ret = 0.0;
+    let (mut ret, mut n) = (0.0, 0.0);
     loop {
         let flat: Vec<f32> = obs.vectors.iter().flatten().copied().collect();
         let img = ecodrive_core::network::agent::stack_to_f32(cam.tensor());
         let a = t.learner().greedy(&img, &flat).unwrap();
         let s = env.step(a).unwrap();
-        ret += s.reward;
+        (ret, n) = (ret + s.reward, n + 1.0);
         if s.terminated || s.truncated {
-            return ret;
+            return ret / n;
         }
         cam.keep(env.world().unwrap()).unwrap();
         obs = s.obs;
     }
 }
 
+/// The same for uniformly random actions.
 fn random_return(scenario: ecodrive_core::Scenario, seed: u64) -> f64 {
     use ecodrive_core::agent::{ActionSource, Env, EnvConfig, RandomActions};
     let mut env = Env::new(EnvConfig::default()).unwrap();
     let mut obs = env.reset(seed, Some(scenario)).unwrap();
     let mut src = RandomActions::new(seed);
-    let mut ret = 0.0;
+    let (mut ret, mut n) = (0.0, 0.0);
     loop {
         let s = env.step(src.pick(&obs).index()).unwrap();
-        ret += s.reward;
+        (ret, n) = (ret + s.reward, n + 1.0);
         if s.terminated || s.truncated {
-            return ret;
+            return ret / n;
         }
         obs = s.obs;
     }
@@ -206,10 +208,12 @@ fn a_smoke_run_trains_exports_and_drives_safely() {
     assert_eq!(agent.agent().source().failures, 0);
 }
 
-/// A short `cpu`-preset run beats uniformly random actions on a fixed scenario. Minutes
+/// A short `cpu`-preset run beats uniformly random actions on a fixed scenario, in mean
+/// reward per decision (the undiscounted episode return favours whoever dawdles longest:
+/// the velocity term is paid every decision). Minutes
 /// on two cores: `cargo test --release -p ecodrive-trainer -- --ignored beats_random`.
 #[test]
-#[ignore = "trains the cpu preset for a few minutes"]
+#[ignore = "trains the cpu preset for minutes; fails at present (docs/training.md)"]
 fn a_short_cpu_training_beats_random_actions() {
     let cfg = TrainConfig::preset(Preset::Cpu).with_steps(6_000);
     let mut t = Trainer::new(cfg, 1, &Device::Cpu).unwrap();
