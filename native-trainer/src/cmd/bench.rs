@@ -88,7 +88,8 @@ fn convolution() -> Result<()> {
     let out = (side - k) / s + 1;
     let flop = 2.0 * (b * out * out * o * c * k * k) as f64;
     let x = Tensor::randn(0f32, 1.0, (b, c, side, side), &dev)?;
-    let w = Tensor::randn(0f32, 0.1, (o, c, k, k), &dev)?;
+    let wv = candle_core::Var::from_tensor(&Tensor::randn(0f32, 0.1, (o, c, k, k), &dev)?)?;
+    let w = wv.as_tensor().clone();
     let mut map = std::collections::HashMap::new();
     map.insert("weight".to_string(), w.clone());
     map.insert(
@@ -105,6 +106,9 @@ fn convolution() -> Result<()> {
     let nhwc = x.permute((0, 2, 3, 1))?.contiguous()?;
     let ours = time(10, || Ok(conv.forward(&nhwc)?))?;
     let theirs = time(5, || Ok(x.conv2d(&w, 0, s, 1, 1)?))?;
+    // Forward + backward to the weights (the input needs no gradient, as in training).
+    let ours_bwd = time(5, || Ok(conv.forward(&nhwc)?.sum_all()?.backward()?))?;
+    let theirs_bwd = time(3, || Ok(x.conv2d(&w, 0, s, 1, 1)?.sum_all()?.backward()?))?;
     let m = Tensor::randn(0f32, 1.0, (1024, 1024), &dev)?;
     let mm = time(10, || Ok(m.matmul(&m)?))?;
     let g = |flop: f64, secs: f64| flop / secs / 1e9;
@@ -115,6 +119,11 @@ fn convolution() -> Result<()> {
         theirs * 1e3,
         g(flop, theirs),
         g(2.0 * 1024f64.powi(3), mm)
+    );
+    println!(
+        "  forward + weight gradient: im2col+matmul {:.1} ms, candle conv2d {:.1} ms",
+        ours_bwd * 1e3,
+        theirs_bwd * 1e3
     );
     Ok(())
 }
