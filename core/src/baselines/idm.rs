@@ -26,11 +26,40 @@ pub fn idm_accel(idm: &Idm, p: &Perception, commit: SignalCommit) -> f64 {
     a
 }
 
+/// What the rule-driven baselines share around their longitudinal law: signal obedience
+/// (the stop-or-go commitment), the rule-based lane change and the emergency brake.
+#[derive(Debug, Clone, Default)]
+pub struct BaselineRules {
+    commit: SignalCommit,
+    lane_rule: LaneChangeRule,
+}
+
+impl BaselineRules {
+    /// The command for this step, with the acceleration from `accel(perception, the ego's
+    /// IDM, the signal commitment)`; the default command while the ego is off the road.
+    pub fn command(
+        &mut self,
+        world: &World,
+        accel: impl FnOnce(&Perception, &Idm, SignalCommit) -> f64,
+    ) -> EgoCommand {
+        let Some(p) = perceive(world) else {
+            return EgoCommand::default();
+        };
+        let idm = world.ego_idm();
+        self.commit = signal_commit(self.commit, p.phase, p.d_r, idm.stopping_distance(p.v));
+        let lane_change = self.lane_rule.update(world, &p, idm.v_tar);
+        EgoCommand {
+            accel: accel(&p, &idm, self.commit),
+            lane_change,
+            emergency: emergency(&p, world.config().ego.eb_decel),
+        }
+    }
+}
+
 /// The IDM-driven ego.
 #[derive(Debug, Clone, Default)]
 pub struct IdmPolicy {
-    commit: SignalCommit,
-    lane_rule: LaneChangeRule,
+    rules: BaselineRules,
 }
 
 impl IdmPolicy {
@@ -45,16 +74,7 @@ impl Policy for IdmPolicy {
     }
 
     fn act(&mut self, world: &World) -> EgoCommand {
-        let Some(p) = perceive(world) else {
-            return EgoCommand::default();
-        };
-        let idm = world.ego_idm();
-        self.commit = signal_commit(self.commit, p.phase, p.d_r, idm.stopping_distance(p.v));
-        let lane_change = self.lane_rule.update(world, &p, idm.v_tar);
-        EgoCommand {
-            accel: idm_accel(&idm, &p, self.commit),
-            lane_change,
-            emergency: emergency(&p, world.config().ego.eb_decel),
-        }
+        self.rules
+            .command(world, |p, idm, commit| idm_accel(idm, p, commit))
     }
 }
