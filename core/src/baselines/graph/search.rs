@@ -1,0 +1,325 @@
+//! The search: a forward dynamic programme over the distance stages, with branch and bound.
+//!
+//! A node is (stage, speed level, time). Time is implicit in the kinematics (an edge of
+//! length dx from v to v' takes 2 dx / (v + v')) and bucketed: each (stage, level, bucket)
+//! cell keeps two labels with their exact times, the one with the least cost plus lower
+//! bound on the rest, and the earliest. Comparing by cost alone, a label that is merely
+//! earlier (and so cheaper in time) would win its bucket at every stage and drift toward
+//! arrivals the window does not allow; the bound prices earliness and lateness. The earliest
+//! label keeps the fastest way to every cell, for plans that must hurry to make the green.
+//!
+//! Branch and bound: labels whose cost plus lower bound ([`super::bound`]) exceeds a limit
+//! are dropped. The limit starts just above the least bound at the start and widens until a
+//! plan is found, capped by the cost of the best simple plan ([`super::upper`]).
+
+use super::grid::{MAX_CELLS, Planner, WINDOWS_TRIED, max_time, min_time};
+use super::plan::{Plan, PlanNode, Window};
+
+/// The first edge, from the ego's exact state, is at least this long (m), so that some grid
+/// speed is always within the acceleration limit of the current speed; closer to the line
+/// than this there is nothing left to plan.
+pub const MIN_PLAN_DISTANCE: f64 = 2.0;
+/// Parent of the labels the first edge reaches.
+const START: u32 = u32::MAX;
+/// Relative gaps above the start's lower bound tried in turn, the last one unbounded.
+const GAPS: [f64; 9] = [
+    0.001,
+    0.002,
+    0.005,
+    0.01,
+    0.02,
+    0.04,
+    0.08,
+    0.16,
+    f64::INFINITY,
+];
+
+/// A path to a node: cost so far (J), exact time (s from the plan's start), and the cost
+/// so far plus the lower bound on the rest (at the line: plus the terminal cost).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Label {
+    c: f64,
+    t: f64,
+    key: f64,
+}
+
+const EMPTY: Label = Label {
+    c: f64::INFINITY,
+    t: f64::INFINITY,
+    key: f64::INFINITY,
+};
+
+/// The reusable buffers of a search.
+#[derive(Debug, Clone)]
+pub(super) struct Buffers {
+    /// Two stage planes; per cell (level-major, then bucket) the best-keyed and the earliest
+    /// label.
+    planes: [Vec<[Label; 2]>; 2],
+    /// Per plane and level, the touched bucket range (empty while lo > hi).
+    spans: [Vec<(usize, usize)>; 2],
+    /// Per stage, cell and slot: the predecessor as cell * 2 + slot, or START.
+    parents: Vec<[u32; 2]>,
+    /// Per level, the least and most time to the line from the stage being filled.
+    fast: Vec<f64>,
+    slow: Vec<f64>,
+    /// Levels of the best simple plan, and scratch for the next candidate.
+    pub simple: Vec<usize>,
+    pub scratch: Vec<usize>,
+}
+
+impl Buffers {
+    pub(super) fn new(levels: usize) -> Self {
+        Self {
+            planes: [Vec::new(), Vec::new()],
+            spans: [vec![(1, 0); levels], vec![(1, 0); levels]],
+            parents: Vec::new(),
+            fast: vec![0.0; levels],
+            slow: vec![0.0; levels],
+            simple: Vec::new(),
+            scratch: Vec::new(),
+        }
+    }
+}
+
+/// The shape of one search: the first edge's length, stages and time buckets.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Shape {
+    /// The first stage's distance to the line, in stages.
+    pub n_first: usize,
+    /// Length of the first edge, m.
+    pub first: f64,
+    nk: usize,
+    plane: usize,
+    stages: usize,
+}
+
+impl Planner {
+    /// The cheapest plan from `d0` metres before the line at speed `v0` that arrives inside
+    /// one of `windows` (earliest reachable first), or None when none is reachable.
+    pub fn plan(&mut self, d0: f64, v0: f64, windows: &[Window]) -> Option<Plan> {
+        if !(d0.is_finite() && v0.is_finite()) || d0 < MIN_PLAN_DISTANCE {
+            return None;
+        }
+        let v0 = v0.clamp(0.0, self.v_limit);
+        let v_min = self.speeds[0];
+        let fastest = min_time(d0, v0, self.a_max, self.v_limit);
+        let slowest = if v0 >= v_min {
+            max_time(d0, v0, self.a_max, v_min)
+        } else {
+            f64::INFINITY
+        };
+        windows
+            .iter()
+            .filter(|w| w.close >= fastest && w.open <= slowest)
+            .take(WINDOWS_TRIED)
+            .find_map(|&w| self.search(d0, v0, w))
+    }
+
+    fn search(&mut self, d0: f64, v0: f64, w: Window) -> Option<Plan> {
+        let n_first = ((d0 - MIN_PLAN_DISTANCE) / self.params.dx).floor() as usize;
+        let nk = (w.close / self.params.bucket) as usize + 1;
+        let s = Shape {
+            n_first,
+            first: d0 - n_first as f64 * self.params.dx,
+            nk,
+            plane: self.speeds.len() * nk,
+            stages: n_first + 1,
+        };
+        if s.stages * s.plane > MAX_CELLS || n_first > self.ctg.stages() {
+            return None;
+        }
+        let upper = self.simple_plans(v0, w, &s).unwrap_or(f64::INFINITY);
+        // Widen the bound step by step from the least lower bound at the start: labels
+        // above it are dropped, so the first passes are cheap, and a plan found under
+        // (1 + gap) times the lower bound is within that gap of the optimum.
+        let lower = self.start_bound(v0, w, &s);
+        let mut found = None;
+        for gap in GAPS {
+            let limit = (lower * (1.0 + gap)).min(upper);
+            self.programme(v0, w, &s, limit);
+            found = self.best_at_line(&s);
+            if found.is_some() || limit >= upper {
+                break;
+            }
+        }
+        // The programme can miss the bounding plan itself when bucketing merged it away.
+        let (cost, levels) = match found {
+            Some(best) => best,
+            None if upper < f64::INFINITY => (upper, self.buf.simple.clone()),
+            None => return None,
+        };
+        Some(self.to_plan(d0, v0, &s, &levels, cost))
+    }
+
+    /// The least lower bound on the total cost over the first edges.
+    fn start_bound(&self, v0: f64, w: Window, s: &Shape) -> f64 {
+        let d = s.n_first as f64 * self.params.dx;
+        self.first_edges(v0, s.first)
+            .map(|(j, t, c)| {
+                let fast = min_time(d, self.speeds[j], self.a_max, self.v_limit);
+                c + self.ctg.lower(s.n_first, j, t, fast, w.open, w.close)
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The dynamic programme over all stages, dropping labels that cannot beat `upper`.
+    fn programme(&mut self, v0: f64, w: Window, s: &Shape, upper: f64) {
+        let ns = self.speeds.len();
+        let nk = s.nk;
+        let inv_bucket = 1.0 / self.params.bucket;
+        // Rounding must never drop the bounding plan's own labels.
+        let limit = upper + 1e-9 * upper.abs();
+        let (a_max, v_limit, v_min, dx) =
+            (self.a_max, self.v_limit, self.speeds[0], self.params.dx);
+        let firsts: Vec<(usize, f64, f64)> = self.first_edges(v0, s.first).collect();
+        let buf = &mut self.buf;
+        buf.parents.resize(s.stages * s.plane, [START; 2]);
+        for b in 0..2 {
+            buf.planes[b].clear();
+            buf.planes[b].resize(s.plane, [EMPTY; 2]);
+            buf.spans[b].fill((nk, 0));
+        }
+        for st in 0..s.stages {
+            // The stage being filled, in stages from the line.
+            let n = s.n_first - st;
+            let d = n as f64 * dx;
+            for j in 0..ns {
+                self.buf.fast[j] = min_time(d, self.speeds[j], a_max, v_limit);
+                self.buf.slow[j] = max_time(d, self.speeds[j], a_max, v_min);
+            }
+            let to = st % 2;
+            let buf = &mut self.buf;
+            let [p0, p1] = &mut buf.planes;
+            let [s0, s1] = &mut buf.spans;
+            let (from, to_plane, from_span, to_span) = if to == 1 {
+                (&*p0, p1, &*s0, s1)
+            } else {
+                (&*p1, p0, &*s1, s0)
+            };
+            let parents = &mut buf.parents[st * s.plane..(st + 1) * s.plane];
+            let (fast, slow, ctg, terminal) = (&buf.fast, &buf.slow, &self.ctg, &self.terminal);
+            // Offers a path to cell (level j2, bucket of t2) of the stage being filled.
+            let mut offer = |j2: usize, t2: f64, c2: f64, parent: u32| {
+                if t2 + fast[j2] > w.close || t2 + slow[j2] < w.open {
+                    return;
+                }
+                let key = if n == 0 {
+                    c2 + terminal[j2]
+                } else {
+                    c2 + ctg.lower(n, j2, t2, fast[j2], w.open, w.close)
+                };
+                if key > limit {
+                    return;
+                }
+                let k2 = ((t2 * inv_bucket) as usize).min(nk - 1);
+                let idx = j2 * nk + k2;
+                let cell = &mut to_plane[idx];
+                let label = Label { c: c2, t: t2, key };
+                let mut hit = false;
+                if key < cell[0].key {
+                    cell[0] = label;
+                    parents[idx][0] = parent;
+                    hit = true;
+                }
+                if t2 < cell[1].t || (t2 == cell[1].t && key < cell[1].key) {
+                    cell[1] = label;
+                    parents[idx][1] = parent;
+                    hit = true;
+                }
+                if hit {
+                    let sp = &mut to_span[j2];
+                    *sp = (sp.0.min(k2), sp.1.max(k2));
+                }
+            };
+            if st == 0 {
+                for &(j, t, c) in &firsts {
+                    offer(j, t, c, START);
+                }
+                continue;
+            }
+            for j in 0..ns {
+                let (klo, khi) = from_span[j];
+                if klo > khi {
+                    continue;
+                }
+                let (lo, hi) = self.reach[j];
+                let row_t = &self.edge_t[j * ns + lo..=j * ns + hi];
+                let row_c = &self.edge_c[j * ns + lo..=j * ns + hi];
+                for k in klo..=khi {
+                    let cell = from[j * nk + k];
+                    for slot in 0..2 {
+                        let lab = cell[slot];
+                        if lab.c == f64::INFINITY || (slot == 1 && lab == cell[0]) {
+                            continue;
+                        }
+                        let parent = ((j * nk + k) * 2 + slot) as u32;
+                        for (j2, (&dt, &dc)) in (lo..=hi).zip(row_t.iter().zip(row_c)) {
+                            offer(j2, lab.t + dt, lab.c + dc, parent);
+                        }
+                    }
+                }
+            }
+            // The expanded plane becomes the next stage's target: clear what it held.
+            let (plane, spans) = (&mut self.buf.planes[1 - to], &mut self.buf.spans[1 - to]);
+            for (j, sp) in spans.iter_mut().enumerate() {
+                if sp.0 <= sp.1 {
+                    plane[j * nk + sp.0..=j * nk + sp.1].fill([EMPTY; 2]);
+                }
+                *sp = (nk, 0);
+            }
+        }
+    }
+
+    /// The cheapest label at the line (only labels inside the window get there, keyed by
+    /// their total), and its levels walked back.
+    fn best_at_line(&self, s: &Shape) -> Option<(f64, Vec<usize>)> {
+        let last = (s.stages - 1) % 2;
+        let plane = &self.buf.planes[last];
+        let mut best: Option<(f64, usize, usize)> = None;
+        for (j, &(klo, khi)) in self.buf.spans[last].iter().enumerate() {
+            for k in klo..=khi {
+                let cell = j * s.nk + k;
+                for (slot, lab) in plane[cell].iter().enumerate() {
+                    if lab.key < best.map_or(f64::INFINITY, |b| b.0) {
+                        best = Some((lab.key, cell, slot));
+                    }
+                }
+            }
+        }
+        let (total, mut cell, mut slot) = best?;
+        let mut levels = vec![0; s.stages];
+        for st in (0..s.stages).rev() {
+            levels[st] = cell / s.nk;
+            let p = self.buf.parents[st * s.plane + cell][slot];
+            if p == START {
+                break;
+            }
+            (cell, slot) = (p as usize / 2, p as usize % 2);
+        }
+        Some((total, levels))
+    }
+
+    /// The plan through `levels` (one per stage). Times are re-added in the search's order,
+    /// so they equal the labels' bit for bit.
+    fn to_plan(&self, d0: f64, v0: f64, s: &Shape, levels: &[usize], cost: f64) -> Plan {
+        let ns = self.speeds.len();
+        let mut nodes = Vec::with_capacity(levels.len() + 1);
+        nodes.push(PlanNode {
+            t: 0.0,
+            d: d0,
+            v: v0,
+        });
+        let mut t = self.edge(v0, self.speeds[levels[0]], s.first).0;
+        for (st, &j) in levels.iter().enumerate() {
+            if st > 0 {
+                t += self.edge_t[levels[st - 1] * ns + j];
+            }
+            nodes.push(PlanNode {
+                t,
+                d: (s.n_first - st) as f64 * self.params.dx,
+                v: self.speeds[j],
+            });
+        }
+        Plan { nodes, cost }
+    }
+}
