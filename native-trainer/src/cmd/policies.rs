@@ -5,7 +5,7 @@ use std::sync::OnceLock;
 
 use anyhow::{Context, Result};
 use candle_core::Device;
-use ecodrive_core::baselines::IdmPolicy;
+use ecodrive_core::baselines::{GraphPolicy, IdmPolicy};
 use ecodrive_core::network::{NetworkAgent, NetworkSource, Weights};
 use ecodrive_core::{Policy, WorldConfig};
 use rand::SeedableRng;
@@ -15,6 +15,8 @@ use rand_chacha::ChaCha8Rng;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum PolicyName {
     Idm,
+    /// GBTPA, the graph-based trajectory planner.
+    Graph,
     /// The hybrid agent around the trained network (`--weights`).
     Hrl,
 }
@@ -43,6 +45,7 @@ pub fn load_hrl_weights(path: &Path) -> Result<()> {
 pub fn make_policy(name: PolicyName, cfg: &WorldConfig) -> Result<Box<dyn Policy>> {
     Ok(match name {
         PolicyName::Idm => Box::new(IdmPolicy::new()),
+        PolicyName::Graph => Box::new(GraphPolicy::new(cfg)?),
         PolicyName::Hrl => {
             let w = HRL_WEIGHTS
                 .get()
