@@ -28,6 +28,9 @@ pub enum Error {
     /// The camera asked for a frame while the ego is not on the road.
     #[error("the camera needs the ego on the road")]
     NoEgo,
+    /// Network weights or their manifest that cannot be used (feature `nn`).
+    #[error("weights: {0}")]
+    Weights(String),
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;

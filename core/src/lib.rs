@@ -14,6 +14,8 @@ pub mod config;
 pub mod digest;
 pub mod ego;
 pub mod error;
+#[cfg(feature = "nn")]
+pub mod network;
 pub mod policy;
 pub mod scenario;
 pub mod world;

@@ -148,8 +148,10 @@ fn the_agent_as_a_policy_drives_exactly_as_the_environment() {
 #[test]
 fn camera_observations_are_the_kept_frames_stacked() {
     use crate::camera::{Camera, TENSOR_LEN};
-    let mut cfg = EnvConfig::default();
-    cfg.camera = true;
+    let cfg = EnvConfig {
+        camera: true,
+        ..EnvConfig::default()
+    };
     let mut env = Env::new(cfg).unwrap();
     let first = env.reset(3, Some("C30S20".parse().unwrap())).unwrap();
     let image = first
