@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-const POLICIES: &str = "idm";
+const POLICIES: &str = "idm,graph";
 const HEADER: &str = "policy,scenario,entry_s,speed_kph,seed,energy_kj,energy_regen_kj,\
                       travel_time_s,stops,lane_changes,collisions,red_light_violations,completed";
 
@@ -90,6 +90,8 @@ fn small_grid_writes_runs_summary_and_plots() {
     }
     assert!(out.join("diagram_C40S30.png").is_file());
     if policies.len() > 1 {
+        assert!(summary.contains("| Imp. vs IDM |"), "{summary}");
+        assert!(summary.contains("Energy: Graph vs IDM"), "{summary}");
         let pair = format!("{}_vs_{}", policies[1], policies[0]);
         assert!(out.join(format!("heatmap_energy_{pair}.png")).is_file());
         assert!(out.join(format!("heatmap_time_{pair}.png")).is_file());

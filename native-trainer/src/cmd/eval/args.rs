@@ -126,8 +126,9 @@ mod tests {
 
     #[test]
     fn idm_comes_first_and_repeats_go() {
-        let given = [PolicyName::Hrl, PolicyName::Idm, PolicyName::Hrl];
-        assert_eq!(canonical_order(&given), [PolicyName::Idm, PolicyName::Hrl]);
+        use PolicyName::{Graph, Hrl, Idm};
+        assert_eq!(canonical_order(&[Hrl, Idm, Hrl, Graph]), [Idm, Graph, Hrl]);
+        assert_eq!(canonical_order(&[Graph, Idm]), [Idm, Graph]);
     }
 
     #[test]
