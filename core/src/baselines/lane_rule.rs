@@ -55,3 +55,79 @@ impl LaneChangeRule {
         Some(best.0)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::config::{InitialVehicle, WorldConfig};
+    use crate::ego::sensors::perceive;
+    use crate::world::{EgoCommand, EgoEntry};
+
+    /// The ego (lane 2, 2 m/s, just entered) 4 m behind a pinned 1 m/s car, plus `others`
+    /// as (lane, x, v).
+    fn close_behind(others: &[(usize, f64, f64)]) -> World {
+        let mut cfg = WorldConfig::default();
+        cfg.traffic.demand = vec![0.0; 5];
+        cfg.traffic.warmup = 0.0;
+        let cars = std::iter::once(&(2, 4.5 + 4.0, 1.0)).chain(others);
+        for &(lane, x, v) in cars {
+            cfg.initial.push(InitialVehicle {
+                kind: "C".into(),
+                lane,
+                x,
+                v,
+                lane_changes: false,
+            });
+        }
+        let entry = EgoEntry {
+            cycle_second: 0.0,
+            speed: 2.0,
+        };
+        let mut w = World::new(&cfg, Some(entry), &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+        w.step(&EgoCommand::default());
+        w
+    }
+
+    /// Calls the rule on a frozen world until it fires; the number of calls, and the side.
+    fn fire(world: &World, rule: &mut LaneChangeRule, v_target: f64) -> Option<(usize, Side)> {
+        let p = perceive(world).unwrap();
+        assert!(p.radar.d_f < CLOSE_GAP, "d_f = {}", p.radar.d_f);
+        (1..=400).find_map(|k| rule.update(world, &p, v_target).map(|s| (k, s)))
+    }
+
+    #[test]
+    fn fires_once_the_close_time_exceeds_three_seconds_then_restarts() {
+        let w = close_behind(&[(1, 40.0, 5.0)]);
+        let mut rule = LaneChangeRule::default();
+        let (calls, side) = fire(&w, &mut rule, 13.9).expect("the rule never fired");
+        // 3 s of 0.02 s steps is 150 calls; it fires on the first one past 3 s.
+        assert!((150..=152).contains(&calls), "fired after {calls} steps");
+        // Lane 1 has a car 40 m ahead, lane 3 none: the larger front gap is to the right.
+        assert_eq!(side, Side::Right);
+        assert_eq!(rule.accumulated, 0.0);
+        let (again, _) = fire(&w, &mut rule, 13.9).unwrap();
+        assert!((150..=152).contains(&again));
+    }
+
+    #[test]
+    fn a_warned_or_tight_side_is_never_chosen() {
+        // Lane 3 has a car alongside (side gap 0, warning on): only the left is possible.
+        let w = close_behind(&[(3, 2.0, 2.0)]);
+        let (_, side) = fire(&w, &mut LaneChangeRule::default(), 13.9).unwrap();
+        assert_eq!(side, Side::Left);
+        // Both sides blocked: the timer runs but no change is ever proposed.
+        let w = close_behind(&[(3, 2.0, 2.0), (1, 1.0, 2.0)]);
+        let mut rule = LaneChangeRule::default();
+        assert_eq!(fire(&w, &mut rule, 13.9), None);
+        assert!(rule.accumulated > PATIENCE);
+    }
+
+    #[test]
+    fn no_change_when_the_leader_is_not_slower_than_the_target() {
+        let w = close_behind(&[]);
+        assert_eq!(fire(&w, &mut LaneChangeRule::default(), 1.0), None);
+    }
+}
