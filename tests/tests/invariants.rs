@@ -5,8 +5,9 @@
 use std::collections::HashMap;
 
 use ecodrive_core::baselines::IdmPolicy;
-use ecodrive_core::world::{DT, EgoCommand, World};
-use ecodrive_core::{Policy, Scenario, WorldConfig};
+use ecodrive_core::policy::step_with;
+use ecodrive_core::world::{DT, World};
+use ecodrive_core::{Scenario, WorldConfig};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -37,11 +38,7 @@ fn check_run(cfg: &WorldConfig, scenario: Scenario, seed: u64) {
     let mut left = 0usize;
     let mut extra_steps = (100.0 / DT) as usize;
     while extra_steps > 0 {
-        let cmd = match world.ego_vehicle() {
-            Some(_) => policy.act(&world),
-            None => EgoCommand::default(),
-        };
-        world.step(&cmd);
+        step_with(&mut world, &mut policy);
         if world.ego_run().is_some_and(|r| r.done()) {
             extra_steps -= 1;
         }

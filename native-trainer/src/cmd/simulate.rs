@@ -5,7 +5,8 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use ecodrive_core::digest::Digest;
-use ecodrive_core::world::{EgoCommand, World};
+use ecodrive_core::policy::step_with;
+use ecodrive_core::world::World;
 use ecodrive_core::{Scenario, WorldConfig};
 
 use crate::cmd::policies::{PolicyName, make_policy, seeded};
@@ -73,11 +74,7 @@ pub fn trajectory(
     let mut digest = Digest::default();
     let lane_width = cfg.road.lane_width;
     while (world.step_count() as f64) < steps && world.ego_run().is_none_or(|r| !r.done()) {
-        let cmd = match world.ego_vehicle() {
-            Some(_) => policy.act(&world),
-            None => EgoCommand::default(),
-        };
-        world.step(&cmd);
+        step_with(&mut world, policy.as_mut());
         digest.world_rows(&world);
         let phase = world.last_phase();
         let t = world.time();
