@@ -128,7 +128,7 @@ fn bad_arguments_are_clear_errors() {
         ),
         (
             vec!["--policies", "idm", "--weights", "w.safetensors"],
-            "add hrl",
+            "for the hrl policy",
         ),
     ] {
         let mut all = args.clone();

@@ -117,7 +117,11 @@ impl Controller {
                 ..EgoCommand::default()
             },
             Mode::Learned => EgoCommand {
-                accel: self.action.accel_fraction() * cfg.ego.max_accel,
+                accel: follow_guard(
+                    self.action.accel_fraction() * cfg.ego.max_accel,
+                    &world.ego_idm(),
+                    p,
+                ),
                 lane_change: lateral,
                 emergency: false,
             },
@@ -157,6 +161,18 @@ impl Controller {
         if o.yellow_no_brake {
             push(EventKind::YellowNoBrake);
         }
+    }
+}
+
+/// The learned acceleration, never above the IDM ego's toward a leader within radar range
+/// (GBTPA's car-following guard). Without it the paper's reward pays for racing up to a
+/// queue and hovering at the emergency-brake distance: the velocity term earns more than
+/// R_danger costs, and the brake-throttle chatter at 50 Hz spent three times IDM's energy.
+fn follow_guard(accel: f64, idm: &crate::world::Idm, p: &Perception) -> f64 {
+    if p.radar.d_f < RADAR_RANGE {
+        accel.min(idm.interact(p.v, p.radar.v_f, p.radar.d_f))
+    } else {
+        accel
     }
 }
 

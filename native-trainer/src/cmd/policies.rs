@@ -27,7 +27,7 @@ static HRL_WEIGHTS: OnceLock<Weights> = OnceLock::new();
 
 /// Loads `policy.safetensors` with the `manifest.json` beside it (or a folder holding
 /// both) for the `hrl` policy.
-pub fn load_hrl_weights(path: &Path) -> Result<()> {
+fn load_hrl_weights(path: &Path) -> Result<()> {
     let (weights, manifest) = if path.is_dir() {
         (path.join("policy.safetensors"), path.join("manifest.json"))
     } else {
@@ -39,6 +39,17 @@ pub fn load_hrl_weights(path: &Path) -> Result<()> {
         .with_context(|| format!("loading {}", weights.display()))?;
     HRL_WEIGHTS.set(loaded).ok();
     Ok(())
+}
+
+/// Loads `--weights` when the policies include `hrl`; refuses weights nobody would use and
+/// an `hrl` without them.
+pub fn prepare_weights(uses_hrl: bool, weights: Option<&Path>) -> Result<()> {
+    match (uses_hrl, weights) {
+        (true, Some(path)) => load_hrl_weights(path),
+        (true, None) => anyhow::bail!("the hrl policy needs the trained network: --weights FILE"),
+        (false, Some(_)) => anyhow::bail!("--weights is for the hrl policy"),
+        (false, None) => Ok(()),
+    }
 }
 
 /// A fresh policy for one run.

@@ -15,7 +15,7 @@ use ecodrive_core::Scenario;
 
 pub use args::{ScenarioList, Seeds};
 
-use crate::cmd::policies::{PolicyName, load_hrl_weights};
+use crate::cmd::policies::{PolicyName, prepare_weights};
 use crate::cmd::simulate::load_config;
 use crate::io::write_atomic;
 use runs::{Job, RunRecord};
@@ -54,12 +54,7 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let cfg = load_config(args.config.as_ref())?;
     let policies = args::canonical_order(&args.policies);
-    match (policies.contains(&PolicyName::Hrl), &args.weights) {
-        (true, Some(path)) => load_hrl_weights(path)?,
-        (true, None) => anyhow::bail!("--policies hrl needs the trained network: --weights FILE"),
-        (false, Some(_)) => anyhow::bail!("--weights is for the hrl policy; add hrl to --policies"),
-        (false, None) => {}
-    }
+    prepare_weights(policies.contains(&PolicyName::Hrl), args.weights.as_deref())?;
     let scenarios = args.scenarios.0;
     let seeds = args.seeds.0;
     let jobs: Vec<Job> = scenarios

@@ -32,8 +32,12 @@ pub struct Args {
     /// Training steps (decisions); the preset's by default.
     #[arg(long)]
     pub steps: Option<u64>,
-    /// Continue from the run folder's checkpoint.
+    /// Plain DQN targets (the target network picks and values the next action) instead of
+    /// Double-DQN targets, for the A/B comparison in docs/training.md.
     #[arg(long)]
+    pub plain_dqn: bool,
+    /// Continue from the run folder's checkpoint.
+    #[arg(long, conflicts_with = "plain_dqn")]
     pub resume: bool,
     /// Run on CUDA device 0 (needs the `cuda` feature).
     #[arg(long)]
@@ -70,6 +74,7 @@ pub fn run(args: Args) -> Result<()> {
         if let Some(steps) = args.steps {
             cfg = cfg.with_steps(steps);
         }
+        cfg.learn.double = !args.plain_dqn;
         Trainer::new(cfg, args.seed, &dev)?
     };
     std::fs::create_dir_all(&args.out)
