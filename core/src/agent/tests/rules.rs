@@ -59,9 +59,8 @@ fn cutting_in_close_behind_a_slow_car_is_cancelled() {
     assert_eq!(command(20.0).cmd.lane_change, Some(Side::Left));
 }
 
-#[test]
-fn emergency_rules_act_between_decisions_and_prevent_the_collision() {
-    // A crawling vehicle ahead in the ego's lane; the source floors it.
+/// A quiet road with a crawling vehicle (1 m/s) `x` m down the ego's lane at the start.
+fn behind_a_crawler(x: f64) -> Env {
     let mut cfg = quiet();
     cfg.world.vehicles.f = VehicleParams {
         a: 0.5,
@@ -74,12 +73,32 @@ fn emergency_rules_act_between_decisions_and_prevent_the_collision() {
     cfg.world.initial.push(InitialVehicle {
         kind: "F".into(),
         lane: 2,
-        x: 80.0,
+        x,
         v: 1.0,
         lane_changes: false,
     });
     let mut env = Env::new(cfg).unwrap();
     env.reset(1, Some(scenario("C0S50"))).unwrap();
+    env
+}
+
+fn brakes(steps: &[Step]) -> Vec<u64> {
+    events(steps)
+        .filter(|e| {
+            matches!(
+                e.kind,
+                EventKind::Rule(Mode::Emergency) | EventKind::ForwardBrake { .. }
+            )
+        })
+        .map(|e| e.step)
+        .collect()
+}
+
+#[test]
+fn emergency_rules_act_between_decisions_and_prevent_the_collision() {
+    // The ego enters at 50 km/h 25 m behind the crawler, inside its forward warning
+    // distance; the source floors it.
+    let mut env = behind_a_crawler(30.0);
     let mut starts = Vec::new();
     let mut all = Vec::new();
     for _ in 0..200 {
@@ -89,19 +108,11 @@ fn emergency_rules_act_between_decisions_and_prevent_the_collision() {
         all.push(s);
     }
     assert_eq!(env.world().unwrap().collisions(), 0);
-    let braking: Vec<u64> = events(&all)
-        .filter(|e| {
-            matches!(
-                e.kind,
-                EventKind::Rule(Mode::Emergency) | EventKind::ForwardBrake { .. }
-            )
-        })
-        .map(|e| e.step)
-        .collect();
+    let braking = brakes(&all);
     assert!(!braking.is_empty());
     assert!(
         braking.iter().any(|s| !starts.contains(s)),
-        "some emergency braking starts between decisions: {braking:?}"
+        "some emergency braking acts between decisions: {braking:?}"
     );
     // Overriding the learned action is dangerous; the term says so.
     let flagged = all.iter().filter(|s| s.info.overridden).count();
@@ -109,6 +120,30 @@ fn emergency_rules_act_between_decisions_and_prevent_the_collision() {
     assert!(
         all.iter()
             .all(|s| (s.info.terms.danger == -0.5) == (s.info.overridden || s.info.collided))
+    );
+}
+
+#[test]
+fn flooring_it_toward_a_slow_leader_is_held_to_idm_car_following() {
+    // Full throttle from 75 m behind the crawler: the guard caps the learned acceleration
+    // at the IDM ego's, so the ego settles behind it without one emergency brake, forward
+    // warning or danger penalty (the policy is not charged for what the guard does).
+    let mut env = behind_a_crawler(80.0);
+    let mut all = Vec::new();
+    for _ in 0..400 {
+        let s = env.step(Action::FULL_ACCEL.index()).unwrap();
+        all.push(s);
+    }
+    let world = env.world().unwrap();
+    assert_eq!(world.collisions(), 0);
+    assert_eq!(brakes(&all), Vec::<u64>::new());
+    assert!(all.iter().all(|s| !s.info.overridden));
+    let p = perceive(world).unwrap();
+    assert!(
+        p.v < 1.5 && p.radar.d_f < 20.0,
+        "following: v {} gap {}",
+        p.v,
+        p.radar.d_f
     );
 }
 
