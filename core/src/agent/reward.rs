@@ -34,6 +34,34 @@ impl Default for RewardWeights {
     }
 }
 
+/// `velocity=2,energy=0.5`: the named weights changed, the others the paper's. Unknown
+/// names and non-finite values are errors that name them.
+impl std::str::FromStr for RewardWeights {
+    type Err = crate::Error;
+
+    fn from_str(s: &str) -> crate::Result<Self> {
+        let bad = |m: String| crate::Error::Config(format!("reward weights `{s}`: {m}"));
+        let mut toml = String::new();
+        for pair in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+            let (key, value) = pair
+                .split_once('=')
+                .ok_or_else(|| bad(format!("`{pair}` is not NAME=VALUE")))?;
+            let (key, value) = (key.trim(), value.trim());
+            let v: f64 = value
+                .parse()
+                .map_err(|_| bad(format!("{key} = `{value}` is not a number")))?;
+            if !v.is_finite() {
+                return Err(bad(format!("{key} = {v} is not finite")));
+            }
+            if !key.chars().all(|c| c.is_ascii_lowercase()) {
+                return Err(bad(format!("unknown weight `{key}`")));
+            }
+            toml.push_str(&format!("{key} = {v:?}\n"));
+        }
+        toml::from_str(&toml).map_err(|e| bad(e.message().to_string()))
+    }
+}
+
 /// What happened over one decision, as the reward reads it. The state (speed, distance to
 /// the line, phase) is the one at the decision's end, when the reward is handed out.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -130,6 +158,25 @@ pub fn lstr(o: &DecisionOutcome, w: &RewardWeights) -> RewardTerms {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn reward_weights_parse_by_name_and_refuse_what_is_not_a_weight() {
+        let w: RewardWeights = "energy=0.5, velocity = 1".parse().unwrap();
+        let paper = RewardWeights::default();
+        assert_eq!((w.energy, w.velocity, w.gp), (0.5, 1.0, paper.gp));
+        assert_eq!("".parse::<RewardWeights>().unwrap(), paper);
+        for (bad, names) in [
+            ("speed=1", "speed"),
+            ("energy", "NAME=VALUE"),
+            ("energy=x", "not a number"),
+            ("energy=inf", "not finite"),
+            ("energy=NaN", "not finite"),
+            ("energy=1,energy=2", "energy"),
+        ] {
+            let e = bad.parse::<RewardWeights>().unwrap_err().to_string();
+            assert!(e.contains(names), "{bad}: {e}");
+        }
+    }
 
     #[test]
     fn r_gp_green_and_reaching_the_line_in_green() {

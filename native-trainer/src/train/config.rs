@@ -1,6 +1,7 @@
 //! Training hyperparameters by preset. `paper` is the paper's table (SPEC.md); the others
 //! change sizes and counts, never the pipeline.
 
+use ecodrive_core::agent::RewardWeights;
 use ecodrive_core::network::{NetConfig, Preset};
 use serde::{Deserialize, Serialize};
 
@@ -29,6 +30,9 @@ pub struct TrainConfig {
     pub alpha: f64,
     pub beta_start: f64,
     pub checkpoint_every: u64,
+    /// The LSTR reward's weights (the paper's table unless `--reward` changes them).
+    #[serde(default)]
+    pub reward: RewardWeights,
 }
 
 impl TrainConfig {
@@ -55,6 +59,7 @@ impl TrainConfig {
             alpha: 0.6,
             beta_start: 0.4,
             checkpoint_every: 50_000,
+            reward: RewardWeights::default(),
         };
         match preset {
             Preset::Paper => base,

@@ -82,7 +82,10 @@ impl Trainer {
 
     /// Everything but the episode (shared with resume).
     pub(super) fn parts(cfg: TrainConfig, seed: u64, learner: Learner) -> Result<Self> {
-        let env = Env::new(EnvConfig::default())?;
+        let env = Env::new(EnvConfig {
+            weights: cfg.reward,
+            ..EnvConfig::default()
+        })?;
         let every = env.config().world.ego.decision_every;
         let camera = cfg.net.conv.is_some().then(|| Camera::new(every));
         let stream = |s| {

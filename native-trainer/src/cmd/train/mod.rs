@@ -10,6 +10,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use candle_core::Device;
+use ecodrive_core::agent::RewardWeights;
 use ecodrive_core::network::Preset;
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -36,8 +37,12 @@ pub struct Args {
     /// Double-DQN targets, for the A/B comparison in docs/training.md.
     #[arg(long)]
     pub plain_dqn: bool,
+    /// Reward weights to change, e.g. `energy=0.5,velocity=1` (the others stay the paper's:
+    /// velocity 2, energy 0.1, time 0.002, lanechange 3, danger 1, gp 0.1).
+    #[arg(long)]
+    pub reward: Option<RewardWeights>,
     /// Continue from the run folder's checkpoint.
-    #[arg(long, conflicts_with = "plain_dqn")]
+    #[arg(long, conflicts_with_all = ["plain_dqn", "reward"])]
     pub resume: bool,
     /// Run on CUDA device 0 (needs the `cuda` feature).
     #[arg(long)]
@@ -75,6 +80,7 @@ pub fn run(args: Args) -> Result<()> {
             cfg = cfg.with_steps(steps);
         }
         cfg.learn.double = !args.plain_dqn;
+        cfg.reward = args.reward.unwrap_or_default();
         Trainer::new(cfg, args.seed, &dev)?
     };
     std::fs::create_dir_all(&args.out)
