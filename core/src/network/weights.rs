@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use super::config::NetConfig;
 use super::model::QNetwork;
+use crate::agent::RewardWeights;
 use crate::agent::action::ACTION_COUNT;
 use crate::ego::sensors::{OBS_LEN, OBS_OFFSETS, OBS_SCALES};
 use crate::error::{Error, Result};
@@ -33,6 +34,9 @@ pub struct Manifest {
     pub seed: u64,
     /// The source commit the trainer was built from.
     pub commit: String,
+    /// The reward weights it was trained for (absent in early manifests: the paper's).
+    #[serde(default)]
+    pub reward: RewardWeights,
 }
 
 impl Manifest {
@@ -48,6 +52,7 @@ impl Manifest {
             steps,
             seed,
             commit: commit.to_string(),
+            reward: RewardWeights::default(),
         }
     }
 
@@ -140,10 +145,19 @@ mod tests {
         let cfg = Preset::Vector.net();
         let (net, map) = QNetwork::init(&cfg, 11, &dev).unwrap();
         let bytes = to_safetensors(&map).unwrap();
-        let manifest = Manifest::new("vector", cfg, 1234, 11, "abc");
+        let manifest = Manifest {
+            reward: "energy=0.4".parse().unwrap(),
+            ..Manifest::new("vector", cfg, 1234, 11, "abc")
+        };
         let json = manifest.to_json().unwrap();
         let loaded = Weights::from_bytes(&json, &bytes, &dev).unwrap();
         assert_eq!(loaded.manifest, manifest);
+        assert_eq!(loaded.manifest.reward.energy, 0.4);
+        // A manifest from before the reward was recorded: trained with the paper's weights.
+        let mut early: serde_json::Value = serde_json::from_str(&json).unwrap();
+        early.as_object_mut().unwrap().remove("reward");
+        let early = Weights::from_bytes(&early.to_string(), &bytes, &dev).unwrap();
+        assert_eq!(early.manifest.reward, RewardWeights::default());
         let x = Tensor::arange(0f32, 2.0 * 4.0 * OBS_LEN as f32, &dev)
             .unwrap()
             .reshape((2, 4, OBS_LEN))

@@ -50,13 +50,16 @@ fn commit() -> String {
 }
 
 fn write(part: &PolicyPart, out: &Path) -> Result<()> {
-    let manifest = Manifest::new(
-        part.cfg.preset.name(),
-        part.cfg.net.clone(),
-        part.step,
-        part.seed,
-        &commit(),
-    );
+    let manifest = Manifest {
+        reward: part.cfg.reward,
+        ..Manifest::new(
+            part.cfg.preset.name(),
+            part.cfg.net.clone(),
+            part.step,
+            part.seed,
+            &commit(),
+        )
+    };
     crate::io::write_atomic(&out.join(WEIGHTS), &tensors_to_safetensors(&part.tensors)?)?;
     crate::io::write_atomic(&out.join(MANIFEST), manifest.to_json()?.as_bytes())
 }
