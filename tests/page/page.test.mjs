@@ -74,6 +74,15 @@ test('C30S20 at top speed ends with a results table of finite numbers, no consol
     const { page, errors } = await open(browser, url);
     const policy = await page.evaluate(() => window.ecodrive.stats.policy);
     assert.equal(policy, shipped ? 'loaded' : 'missing', 'the shipped policy loads');
+    if (shipped) {
+      // The status names the network and what it was trained for, from its manifest.
+      const manifest = JSON.parse(await readFile(join(www, 'policy', 'manifest.json'), 'utf8'));
+      const status = await page.$eval('#status', (e) => e.textContent);
+      assert.match(status, new RegExp(`Trained policy loaded: ${manifest.preset} preset`));
+      const energy = manifest.reward?.energy ?? 0.1;
+      const named = new RegExp(`energy weight ${energy} \\(paper 0\\.1\\)`);
+      assert.match(status, energy === 0.1 ? /the paper's reward/ : named);
+    }
     await page.selectOption('#scenario', 'C30S20');
     await page.selectOption('#speed', 'max');
     await page.click('#play');

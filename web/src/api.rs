@@ -181,6 +181,8 @@ struct PolicyInfo {
     commit: String,
     parameters: usize,
     uses_camera: bool,
+    /// The reward weights it was trained for.
+    reward: ecodrive_core::agent::RewardWeights,
 }
 
 /// Loads a policy from its manifest (JSON text) and safetensors bytes; throws with the
@@ -213,7 +215,8 @@ impl PolicyWeights {
 
 #[wasm_bindgen]
 impl PolicyWeights {
-    /// `{ preset, steps, seed, commit, parameters, usesCamera }` from the manifest.
+    /// `{ preset, steps, seed, commit, parameters, usesCamera, reward }` from the manifest
+    /// (`reward`: `{ velocity, energy, time, lanechange, danger, gp }`).
     pub fn describe(&self) -> Result<JsValue, JsError> {
         let m = &self.weights.manifest;
         to_js(&PolicyInfo {
@@ -223,6 +226,7 @@ impl PolicyWeights {
             commit: m.commit.clone(),
             parameters: m.net.parameter_count(),
             uses_camera: self.weights.net.uses_camera(),
+            reward: m.reward,
         })
     }
 }

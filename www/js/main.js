@@ -115,10 +115,21 @@ function restart() {
   draw(true);
 }
 
+/** One sentence on the loaded network, naming any reward weight that is not the paper's. */
+function describePolicy(info) {
+  const paper = { velocity: 2, energy: 0.1, time: 0.002, lanechange: 3, danger: 1, gp: 0.1 };
+  const changed = Object.keys(paper)
+    .filter((k) => info.reward[k] !== paper[k])
+    .map((k) => `${k} weight ${info.reward[k]} (paper ${paper[k]})`);
+  const reward = changed.length ? `reward: ${changed.join(', ')}` : "the paper's reward";
+  const steps = info.steps.toLocaleString('en');
+  return `Trained policy loaded: ${info.preset} preset, ${steps} decisions, ${reward}.`;
+}
+
 function describeStatus() {
   const parts = [];
   parts.push(policy
-    ? 'Trained policy loaded.'
+    ? describePolicy(policy.describe())
     : 'No trained policy shipped yet (www/policy/): the page runs Graph and IDM only.');
   if (view) parts.push(`Graphics: ${stats.backend}.`);
   setStatus(parts.join(' '), policy ? '' : 'warn');
