@@ -6,6 +6,9 @@ SHELL := /bin/bash
 CARGO ?= cargo
 WASM_BINDGEN_VERSION := $(shell awk '/^name = "wasm-bindgen"$$/{getline; gsub(/[^0-9.]/,""); print; exit}' Cargo.lock)
 EXPERIMENT_OUT ?= runs/experiment
+# The shipped policy's reward: the paper's weights but energy 0.4 (docs/training.md says
+# why); `make experiment EXPERIMENT_REWARD=` trains with the paper's weights.
+EXPERIMENT_REWARD ?= energy=0.4
 
 .PHONY: test deps check native wasm browser page pkg demo experiment bench
 
@@ -60,8 +63,11 @@ demo: pkg
 experiment:
 	$(CARGO) build --release -p ecodrive-trainer
 	# Train the cpu preset (continues an interrupted run), then export its network.
-	resume=$$([[ -f $(EXPERIMENT_OUT)/train/checkpoint.bin ]] && echo --resume || true)
-	./target/release/ecodrive train --preset cpu --out $(EXPERIMENT_OUT)/train $$resume
+	if [[ -f $(EXPERIMENT_OUT)/train/checkpoint.bin ]]; then
+	  ./target/release/ecodrive train --preset cpu --out $(EXPERIMENT_OUT)/train --resume
+	else
+	  ./target/release/ecodrive train --preset cpu --out $(EXPERIMENT_OUT)/train --reward "$(EXPERIMENT_REWARD)"
+	fi
 	./target/release/ecodrive export --run $(EXPERIMENT_OUT)/train --out $(EXPERIMENT_OUT)/policy
 	./target/release/ecodrive eval --policies idm,graph,hrl --weights $(EXPERIMENT_OUT)/policy --scenarios all --seeds 1..10 --out $(EXPERIMENT_OUT)
 

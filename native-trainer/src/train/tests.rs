@@ -210,10 +210,9 @@ fn a_smoke_run_trains_exports_and_drives_safely() {
 
 /// A short `cpu`-preset run beats uniformly random actions on a fixed scenario, in mean
 /// reward per decision (the undiscounted episode return favours whoever dawdles longest:
-/// the velocity term is paid every decision). Minutes
-/// on two cores: `cargo test --release -p ecodrive-trainer -- --ignored beats_random`.
+/// the velocity term is paid every decision). About 2.5 minutes on two cores; the figures:
+/// `cargo test --release -p ecodrive-trainer beats_random -- --nocapture`.
 #[test]
-#[ignore = "trains the cpu preset for minutes; fails at present (docs/training.md)"]
 fn a_short_cpu_training_beats_random_actions() {
     let cfg = TrainConfig::preset(Preset::Cpu).with_steps(6_000);
     let mut t = Trainer::new(cfg, 1, &Device::Cpu).unwrap();
@@ -223,5 +222,6 @@ fn a_short_cpu_training_beats_random_actions() {
     let scenario = "C10S30".parse().unwrap();
     let trained = greedy_return(&t, scenario, 5);
     let random = random_return(scenario, 5);
+    println!("mean reward per decision: trained {trained:.4}, random {random:.4}");
     assert!(trained > random, "trained {trained} vs random {random}");
 }
