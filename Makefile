@@ -6,9 +6,9 @@ SHELL := /bin/bash
 CARGO ?= cargo
 WASM_BINDGEN_VERSION := $(shell awk '/^name = "wasm-bindgen"$$/{getline; gsub(/[^0-9.]/,""); print; exit}' Cargo.lock)
 EXPERIMENT_OUT ?= runs/experiment
-# The shipped policy's reward: the paper's weights but energy 0.4 (docs/training.md says
+# The shipped policy's reward: the paper's weights but energy 0.35 (docs/training.md says
 # why); `make experiment EXPERIMENT_REWARD=` trains with the paper's weights.
-EXPERIMENT_REWARD ?= energy=0.4
+EXPERIMENT_REWARD ?= energy=0.35
 
 .PHONY: test deps check native wasm browser page pkg demo experiment bench
 
