@@ -14,7 +14,7 @@ use ecodrive_core::camera::{Camera, HEIGHT, INPUT_SIZE, Input, N_STACK, Renderer
 use ecodrive_core::world::{DT, EgoCommand, World};
 use ecodrive_core::{Scenario, WorldConfig};
 
-use crate::cmd::policies::{PolicyName, make_policy, prepare_weights, seeded};
+use crate::cmd::policies::{DriverArgs, make_policy, seeded};
 use crate::cmd::simulate::load_config;
 use crate::io::{png_rgb, write_atomic};
 use sheet::Tile;
@@ -30,13 +30,8 @@ pub struct Args {
     /// Traffic seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Who drives the ego.
-    #[arg(long, value_enum, default_value_t = PolicyName::Idm)]
-    policy: PolicyName,
-    /// Trained network for `--policy hrl`: policy.safetensors (manifest.json beside it) or
-    /// the folder holding both.
-    #[arg(long)]
-    weights: Option<PathBuf>,
+    #[command(flatten)]
+    driver: DriverArgs,
     /// Write the PNGs of every K-th kept frame (one is kept per decision, 0.08 s).
     #[arg(long, default_value_t = 25)]
     every: usize,
@@ -62,9 +57,8 @@ pub fn run(args: Args) -> Result<()> {
         args.tiles
     );
     let cfg = load_config(args.config.as_ref())?;
-    prepare_weights(args.policy == PolicyName::Hrl, args.weights.as_deref())?;
     let mut world = World::new(&cfg, Some(args.scenario.entry()), &mut seeded(args.seed))?;
-    let mut policy = make_policy(args.policy, &cfg)?;
+    let mut policy = make_policy(args.driver.load()?, &cfg)?;
     while world.ego_vehicle().is_none() {
         ensure!(
             world.ego_run().is_none(),

@@ -1,6 +1,6 @@
 //! Policy names on the command line, and the seeded RNG every command uses.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use anyhow::{Context, Result};
@@ -19,6 +19,26 @@ pub enum PolicyName {
     Graph,
     /// The hybrid agent around the trained network (`--weights`).
     Hrl,
+}
+
+/// `--policy NAME [--weights DIR]` of the commands that run one episode.
+#[derive(Debug, clap::Args)]
+pub struct DriverArgs {
+    /// Who drives the ego.
+    #[arg(long, value_enum, default_value_t = PolicyName::Idm)]
+    pub policy: PolicyName,
+    /// Trained network for `--policy hrl`: policy.safetensors (manifest.json beside it) or
+    /// the folder holding both.
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+}
+
+impl DriverArgs {
+    /// Loads the weights an `hrl` driver needs; then the name goes to [`make_policy`].
+    pub fn load(&self) -> Result<PolicyName> {
+        prepare_weights(self.policy == PolicyName::Hrl, self.weights.as_deref())?;
+        Ok(self.policy)
+    }
 }
 
 /// The trained network every `hrl` run clones (loaded once per process: the runs are

@@ -9,7 +9,7 @@ use ecodrive_core::policy::step_with;
 use ecodrive_core::world::World;
 use ecodrive_core::{Scenario, WorldConfig};
 
-use crate::cmd::policies::{PolicyName, make_policy, prepare_weights, seeded};
+use crate::cmd::policies::{DriverArgs, PolicyName, make_policy, seeded};
 use crate::io::write_atomic;
 
 #[derive(clap::Args)]
@@ -23,13 +23,8 @@ pub struct Args {
     /// Traffic seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Who drives the ego.
-    #[arg(long, value_enum, default_value_t = PolicyName::Idm)]
-    policy: PolicyName,
-    /// Trained network for `--policy hrl`: policy.safetensors (manifest.json beside it) or
-    /// the folder holding both.
-    #[arg(long)]
-    weights: Option<PathBuf>,
+    #[command(flatten)]
+    driver: DriverArgs,
     /// Seconds of world time to run at most (default: until the ego's run ends, or 300 s
     /// without a scenario).
     #[arg(long)]
@@ -97,8 +92,8 @@ pub fn trajectory(
 
 pub fn run(args: Args) -> Result<()> {
     let cfg = load_config(args.config.as_ref())?;
-    prepare_weights(args.policy == PolicyName::Hrl, args.weights.as_deref())?;
-    let (csv, digest) = trajectory(&cfg, args.scenario, args.seed, args.policy, args.duration)?;
+    let policy = args.driver.load()?;
+    let (csv, digest) = trajectory(&cfg, args.scenario, args.seed, policy, args.duration)?;
     write_atomic(&args.out, csv.as_bytes())?;
     if args.digest {
         println!("{}", digest.hex());
