@@ -1,7 +1,9 @@
 //! End-to-end: `ecodrive eval` on a small grid through the built binary.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 const POLICIES: &str = "idm,graph";
 const HEADER: &str = "policy,scenario,entry_s,speed_kph,seed,energy_kj,energy_regen_kj,\
@@ -14,11 +16,7 @@ fn out_dir(name: &str) -> PathBuf {
 }
 
 fn eval(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ecodrive"))
-        .arg("eval")
-        .args(args)
-        .output()
-        .expect("the ecodrive binary runs")
+    common::ecodrive("eval", args)
 }
 
 fn small_eval(out: &Path) -> Output {

@@ -1,15 +1,13 @@
 //! `ecodrive simulate --policy hrl`: the shipped network drives the ego through the built
 //! binary, and a missing `--weights` is a clear error.
 
+mod common;
+
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn simulate(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ecodrive"))
-        .arg("simulate")
-        .args(args)
-        .output()
-        .expect("the ecodrive binary runs")
+    common::ecodrive("simulate", args)
 }
 
 #[test]

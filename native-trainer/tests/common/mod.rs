@@ -1,0 +1,12 @@
+//! Shared by the end-to-end tests: the built `ecodrive` binary.
+
+use std::process::{Command, Output};
+
+/// `ecodrive COMMAND ARGS...`, its output captured.
+pub fn ecodrive(command: &str, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ecodrive"))
+        .arg(command)
+        .args(args)
+        .output()
+        .expect("the ecodrive binary runs")
+}
