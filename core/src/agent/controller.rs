@@ -9,6 +9,7 @@
 use super::action::Action;
 use super::manager::{DecisionManager, Mode, rule_accel};
 use super::safety::{self, CancelReason, Overrides, SafetyParams, TargetGaps};
+use crate::baselines::idm::follow_guard;
 use crate::ego::sensors::{Perception, RADAR_RANGE};
 use crate::world::{EgoCommand, Side, World};
 
@@ -116,6 +117,9 @@ impl Controller {
                 accel: rule_accel(mode, &world.ego_idm(), p).unwrap_or(0.0),
                 ..EgoCommand::default()
             },
+            // Capped by the IDM ego toward the leader: without the cap the paper's reward
+            // pays for racing up to a queue and hovering at the emergency-brake distance
+            // (the velocity term earns more than R_danger costs; docs/agent.md).
             Mode::Learned => EgoCommand {
                 accel: follow_guard(
                     self.action.accel_fraction() * cfg.ego.max_accel,
@@ -161,18 +165,6 @@ impl Controller {
         if o.yellow_no_brake {
             push(EventKind::YellowNoBrake);
         }
-    }
-}
-
-/// The learned acceleration, never above the IDM ego's toward a leader within radar range
-/// (GBTPA's car-following guard). Without it the paper's reward pays for racing up to a
-/// queue and hovering at the emergency-brake distance: the velocity term earns more than
-/// R_danger costs, and the brake-throttle chatter at 50 Hz spent three times IDM's energy.
-fn follow_guard(accel: f64, idm: &crate::world::Idm, p: &Perception) -> f64 {
-    if p.radar.d_f < RADAR_RANGE {
-        accel.min(idm.interact(p.v, p.radar.v_f, p.radar.d_f))
-    } else {
-        accel
     }
 }
 

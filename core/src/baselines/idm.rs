@@ -26,6 +26,17 @@ pub fn idm_accel(idm: &Idm, p: &Perception, commit: SignalCommit) -> f64 {
     a
 }
 
+/// `accel`, never above the ego IDM's toward a radar leader (none in range: unchanged).
+/// GBTPA's car-following guard over its plan, and the hybrid agent's over its learned
+/// action (docs/agent.md says why the agent needs it).
+pub fn follow_guard(accel: f64, idm: &Idm, p: &Perception) -> f64 {
+    if p.radar.d_f < RADAR_RANGE {
+        accel.min(idm.interact(p.v, p.radar.v_f, p.radar.d_f))
+    } else {
+        accel
+    }
+}
+
 /// What the rule-driven baselines share around their longitudinal law: signal obedience
 /// (the stop-or-go commitment), the rule-based lane change and the emergency brake.
 #[derive(Debug, Clone, Default)]

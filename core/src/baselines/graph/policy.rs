@@ -3,9 +3,9 @@
 //! rule and signal obedience.
 
 use super::{GraphParams, MIN_PLAN_DISTANCE, Plan, Planner, green_windows};
-use crate::baselines::idm::{BaselineRules, idm_accel};
+use crate::baselines::idm::{BaselineRules, follow_guard, idm_accel};
 use crate::config::WorldConfig;
-use crate::ego::sensors::{Perception, RADAR_RANGE};
+use crate::ego::sensors::Perception;
 use crate::error::Result;
 use crate::policy::Policy;
 use crate::world::{DT, EgoCommand, Idm, SignalCommit, World};
@@ -125,11 +125,7 @@ impl Follower {
             Some((t0, plan)) => {
                 let s = plan.sample(now - t0);
                 let track = s.a + K_V * band(s.v - p.v, V_BAND) + K_X * band(p.d_r - s.d, X_BAND);
-                if p.radar.d_f < RADAR_RANGE {
-                    track.min(idm.interact(p.v, p.radar.v_f, p.radar.d_f))
-                } else {
-                    track
-                }
+                follow_guard(track, idm, p)
             }
             // No green window is reachable: drive (and stop) like the IDM ego.
             None => idm_accel(idm, p, commit),
