@@ -20,7 +20,9 @@ fn bench_env(c: &mut Criterion) {
             || (env.clone(), RandomActions::new(7), first.clone()),
             |(env, source, obs)| {
                 for _ in 0..DECISIONS {
-                    let step = env.step(source.pick(obs).index()).expect("step");
+                    let step = env
+                        .step(source.pick(obs).expect("action").index())
+                        .expect("step");
                     *obs = step.obs;
                     if step.terminated || step.truncated {
                         break;

@@ -10,8 +10,9 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use ecodrive_core::agent::obs::ImageStack;
 use ecodrive_core::camera::preprocess::{INPUT_PLANE, resize};
-use ecodrive_core::camera::{FrameStack, Renderer, Scene};
+use ecodrive_core::camera::{Renderer, Scene};
 use ecodrive_core::config::RoadConfig;
 use ecodrive_core::world::{EgoCommand, Phase, VehicleType, World};
 use ecodrive_core::{Scenario, WorldConfig};
@@ -101,13 +102,13 @@ fn bench_camera(c: &mut Criterion) {
     }
     let frame = *r.render(&dense());
     let mut input = [0u8; 3 * INPUT_PLANE];
-    let mut stack = FrameStack::new();
-    stack.reset(&input, [0.0; 13]);
+    let mut stack = ImageStack::default();
+    stack.reset(&input);
     group.bench_function("resize_and_stack", |b| {
         b.iter_custom(|n| {
             timed(n, || {
                 resize(black_box(&frame), &mut input);
-                stack.push(&input, [0.5; 13]);
+                stack.push(&input);
                 black_box(stack.tensor()[0]);
             })
         })

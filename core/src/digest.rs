@@ -71,6 +71,6 @@ pub fn scenario_digest(
         &mut ChaCha8Rng::seed_from_u64(seed),
     )?;
     let mut digest = Digest::default();
-    run_episode(&mut world, policy, |w| digest.world_rows(w));
+    run_episode(&mut world, policy, |w| digest.world_rows(w))?;
     Ok(digest)
 }

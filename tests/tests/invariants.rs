@@ -38,7 +38,7 @@ fn check_run(cfg: &WorldConfig, scenario: Scenario, seed: u64) {
     let mut left = 0usize;
     let mut extra_steps = (100.0 / DT) as usize;
     while extra_steps > 0 {
-        step_with(&mut world, &mut policy);
+        step_with(&mut world, &mut policy).unwrap();
         if world.ego_run().is_some_and(|r| r.done()) {
             extra_steps -= 1;
         }

@@ -7,7 +7,7 @@ use std::rc::Rc;
 
 use ecodrive_core::baselines::{GraphPolicy, IdmPolicy};
 use ecodrive_core::camera::{self, Renderer, Scene};
-use ecodrive_core::network::{NetworkAgent, NetworkSource, Weights};
+use ecodrive_core::network::{NetworkSource, Weights};
 use ecodrive_core::world::{DT, EgoStatus, Phase, RunMetrics, Side};
 use ecodrive_core::{Policy, Scenario, WorldConfig};
 use serde::Serialize;
@@ -204,12 +204,10 @@ impl PolicyWeights {
         Self { weights }
     }
 
-    /// A fresh hybrid agent around this network, its decisions timed.
-    fn agent(&self, cfg: &WorldConfig) -> (Box<dyn Policy>, Rc<Cell<DecisionStats>>) {
-        let source = NetworkSource::new(self.weights.net.clone(), candle_core::Device::Cpu);
-        let every = cfg.ego.decision_every;
-        let (timed, stats) = Timed::new(NetworkAgent::new(source, every), every);
-        (Box::new(timed), stats)
+    /// A fresh hybrid agent around this network, its decisions timed; an error when the
+    /// network was trained for another world.
+    fn agent(&self, cfg: &WorldConfig) -> ecodrive_core::Result<Timed<NetworkSource>> {
+        Ok(Timed::new(self.weights.agent(cfg)?))
     }
 }
 
@@ -250,8 +248,11 @@ impl Session {
     ) -> ecodrive_core::Result<Self> {
         let scenario: Scenario = options.scenario.parse()?;
         let cfg = config_for(options.demand);
-        let (hrl, decisions) = match policy.map(|p| p.agent(&cfg)) {
-            Some((agent, stats)) => (Some(agent), Some(stats)),
+        let (hrl, decisions) = match policy.map(|p| p.agent(&cfg)).transpose()? {
+            Some(timed) => {
+                let stats = timed.stats();
+                (Some(Box::new(timed) as Box<dyn Policy>), Some(stats))
+            }
             None => (None, None),
         };
         let (you, keys) = if options.drive {
@@ -329,9 +330,10 @@ impl Session {
         }
     }
 
-    /// Advances every unfinished run by `steps` physics steps of 0.02 s.
-    pub fn step(&mut self, steps: u32) {
-        self.inner.step(steps);
+    /// Advances every unfinished run by `steps` physics steps of 0.02 s; throws when a
+    /// policy fails (the trained network's forward pass).
+    pub fn step(&mut self, steps: u32) -> Result<(), JsError> {
+        Ok(self.inner.step(steps)?)
     }
 
     /// True when every run has ended.

@@ -304,7 +304,7 @@ mod tests {
             ("b".into(), Box::new(IdmPolicy::new())),
         ];
         let mut s = Comparison::new(&cfg, "C30S20".parse().unwrap(), 7, d).unwrap();
-        s.step(100);
+        s.step(100).unwrap();
         s
     }
 

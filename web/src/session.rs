@@ -85,8 +85,8 @@ impl Run {
         });
     }
 
-    fn step(&mut self) {
-        step_with(&mut self.world, self.policy.as_mut());
+    fn step(&mut self) -> Result<()> {
+        step_with(&mut self.world, self.policy.as_mut())?;
         let sampled = self
             .world
             .ego_run()
@@ -94,6 +94,7 @@ impl Run {
         if sampled {
             self.sample();
         }
+        Ok(())
     }
 }
 
@@ -123,7 +124,7 @@ impl Comparison {
         let entry_step = world.ego_entry_step().unwrap_or(0);
         let mut idle = IdlePolicy;
         while world.step_count() < entry_step {
-            step_with(&mut world, &mut idle);
+            step_with(&mut world, &mut idle)?;
         }
         let runs = drivers
             .into_iter()
@@ -181,8 +182,9 @@ impl Comparison {
     }
 
     /// Advances every unfinished run by `steps` physics steps (a finished run stays as it
-    /// ended). Remembers the state one step before the end for interpolated drawing.
-    pub fn step(&mut self, steps: u32) {
+    /// ended). Remembers the state one step before the end for interpolated drawing. Stops
+    /// at a policy's error (a network that fails).
+    pub fn step(&mut self, steps: u32) -> Result<()> {
         for run in self.runs.iter_mut() {
             for k in 0..steps {
                 if run.done() {
@@ -191,9 +193,10 @@ impl Comparison {
                 if k + 1 == steps {
                     run.prev = positions(&run.world);
                 }
-                run.step();
+                run.step()?;
             }
         }
+        Ok(())
     }
 }
 
@@ -209,8 +212,8 @@ impl Policy for IdlePolicy {
     fn name(&self) -> &'static str {
         "idle"
     }
-    fn act(&mut self, _: &World) -> ecodrive_core::world::EgoCommand {
-        ecodrive_core::world::EgoCommand::default()
+    fn act(&mut self, _: &World) -> Result<ecodrive_core::world::EgoCommand> {
+        Ok(ecodrive_core::world::EgoCommand::default())
     }
 }
 
@@ -237,7 +240,7 @@ mod tests {
         // Uneven batches, as a browser's frames give.
         let mut n = 1;
         while !session.done() {
-            session.step(n);
+            session.step(n).unwrap();
             n = n % 37 + 3;
         }
         let mut separate = drivers(&cfg);
@@ -248,7 +251,7 @@ mod tests {
                 &mut ChaCha8Rng::seed_from_u64(7),
             )
             .unwrap();
-            run_episode(&mut world, policy.as_mut(), |_| {});
+            run_episode(&mut world, policy.as_mut(), |_| {}).unwrap();
             let want = world.ego_run().unwrap().metrics();
             assert_eq!(run.metrics().unwrap(), want, "{}", run.label);
             assert!(want.completed);
@@ -263,7 +266,7 @@ mod tests {
         let mut session = Comparison::new(&cfg, scenario, 3, idm).unwrap();
         assert_eq!(session.time_since_entry(), 0.0);
         while !session.done() {
-            session.step(16);
+            session.step(16).unwrap();
         }
         let run = &session.runs()[0];
         let trace = run.trace();
@@ -279,7 +282,7 @@ mod tests {
         assert_eq!(last.energy_kj, m.energy_kj);
         // A finished run stays finished and its world stops.
         let steps = run.world().step_count();
-        session.step(50);
+        session.step(50).unwrap();
         assert_eq!(session.runs()[0].world().step_count(), steps);
     }
 }

@@ -4,8 +4,9 @@
 use std::cell::Cell;
 use std::rc::Rc;
 
-use ecodrive_core::Policy;
+use ecodrive_core::agent::{ActionSource, HybridAgent};
 use ecodrive_core::world::{EgoCommand, World};
+use ecodrive_core::{Policy, Result};
 
 /// Milliseconds on a monotonic clock.
 #[cfg(target_arch = "wasm32")]
@@ -41,56 +42,53 @@ impl DecisionStats {
     }
 }
 
-/// A policy whose decision steps are timed: every `every`-th physics step with the ego on
-/// the road (where the hybrid agent renders its camera frame and runs the network); the
-/// steps between only hold the last decision.
-pub struct Timed<P> {
-    inner: P,
-    every: u64,
-    steps: u64,
+/// The hybrid agent with its decisions timed: the physics steps where it renders its
+/// camera frame and runs the network (its own decision count says which); the steps
+/// between only hold the last decision.
+pub struct Timed<S> {
+    agent: HybridAgent<S>,
     stats: Rc<Cell<DecisionStats>>,
 }
 
-impl<P: Policy> Timed<P> {
-    pub fn new(inner: P, every: usize) -> (Self, Rc<Cell<DecisionStats>>) {
-        let stats = Rc::new(Cell::new(DecisionStats::default()));
-        let timed = Self {
-            inner,
-            every: every.max(1) as u64,
-            steps: 0,
-            stats: stats.clone(),
-        };
-        (timed, stats)
+impl<S: ActionSource> Timed<S> {
+    pub fn new(agent: HybridAgent<S>) -> Self {
+        Self {
+            agent,
+            stats: Rc::default(),
+        }
+    }
+
+    /// The decision times so far, shared with whoever reads them while the agent drives.
+    pub fn stats(&self) -> Rc<Cell<DecisionStats>> {
+        self.stats.clone()
     }
 }
 
-impl<P: Policy> Policy for Timed<P> {
+impl<S: ActionSource> Policy for Timed<S> {
     fn name(&self) -> &'static str {
-        self.inner.name()
+        self.agent.name()
     }
 
-    fn act(&mut self, world: &World) -> EgoCommand {
-        let decides = self.steps.is_multiple_of(self.every);
-        self.steps += 1;
-        if !decides {
-            return self.inner.act(world);
-        }
+    fn act(&mut self, world: &World) -> Result<EgoCommand> {
+        let before = self.agent.decisions();
         let t0 = now_ms();
-        let cmd = self.inner.act(world);
-        let ms = now_ms() - t0;
-        let mut s = self.stats.get();
-        s.count += 1;
-        s.total_ms += ms;
-        s.max_ms = s.max_ms.max(ms);
-        self.stats.set(s);
-        cmd
+        let cmd = self.agent.act(world)?;
+        if self.agent.decisions() > before {
+            let ms = now_ms() - t0;
+            let mut s = self.stats.get();
+            s.count += 1;
+            s.total_ms += ms;
+            s.max_ms = s.max_ms.max(ms);
+            self.stats.set(s);
+        }
+        Ok(cmd)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use ecodrive_core::baselines::IdmPolicy;
+    use ecodrive_core::agent::RandomActions;
     use ecodrive_core::policy::run_episode;
     use ecodrive_core::{Scenario, WorldConfig};
     use rand::SeedableRng;
@@ -107,15 +105,17 @@ mod tests {
             )
             .unwrap()
         };
-        let (mut timed, stats) = Timed::new(IdmPolicy::new(), 4);
+        let mut timed = Timed::new(HybridAgent::new(RandomActions::new(3)));
+        let stats = timed.stats();
         let mut a = world(2);
-        run_episode(&mut a, &mut timed, |_| {});
+        run_episode(&mut a, &mut timed, |_| {}).unwrap();
         let mut b = world(2);
-        run_episode(&mut b, &mut IdmPolicy::new(), |_| {});
+        run_episode(&mut b, &mut HybridAgent::new(RandomActions::new(3)), |_| {}).unwrap();
         assert_eq!(
             a.ego_run().unwrap().metrics(),
             b.ego_run().unwrap().metrics()
         );
+        // The agent decides at its first step on the road and every 4th after it.
         let acts = a.ego_run().unwrap().steps - 1;
         let st = stats.get();
         assert_eq!(st.count, acts.div_ceil(4));

@@ -37,7 +37,7 @@ impl Policy for KeyboardDriver {
         "you"
     }
 
-    fn act(&mut self, world: &World) -> EgoCommand {
+    fn act(&mut self, world: &World) -> ecodrive_core::Result<EgoCommand> {
         let mut p = self.pedals.get();
         let lane_change = p.lane_change.take();
         self.pedals.set(p);
@@ -46,11 +46,11 @@ impl Policy for KeyboardDriver {
         } else {
             0.0
         };
-        EgoCommand {
+        Ok(EgoCommand {
             accel: pedal * world.config().ego.max_accel,
             lane_change,
             emergency: false,
-        }
+        })
     }
 }
 
@@ -67,18 +67,18 @@ mod tests {
         let scenario: Scenario = "C0S30".parse().unwrap();
         let mut s =
             Comparison::new(&cfg, scenario, 1, vec![("You".into(), Box::new(driver))]).unwrap();
-        s.step(2);
+        s.step(2).unwrap();
         let v0 = s.runs()[0].world().ego_vehicle().unwrap().v;
         keys.set(Pedals {
             pedal: -1.0,
             lane_change: Some(Side::Left),
         });
-        s.step(25);
+        s.step(25).unwrap();
         let run = s.runs()[0].world().ego_run().unwrap();
         assert_eq!(run.lane_changes, 1);
         assert!(keys.get().lane_change.is_none());
         // During the lane change the ego holds its speed; after it, the brake bites.
-        s.step(100);
+        s.step(100).unwrap();
         let v1 = s.runs()[0].world().ego_vehicle().unwrap().v;
         assert!(v1 < v0 - 1.0, "{v0} -> {v1}");
     }

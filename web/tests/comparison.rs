@@ -3,6 +3,8 @@
 //! see `session::tests::lockstep_runs_equal_separate_episodes`). Runs natively under
 //! `cargo test` and in headless Chromium under `wasm-pack test`.
 
+use ecodrive_core::WorldConfig;
+use ecodrive_core::ego::sensors::ObsScaling;
 use ecodrive_core::network::weights::to_safetensors;
 use ecodrive_core::network::{Manifest, Preset, QNetwork};
 use ecodrive_core::world::RunMetrics;
@@ -67,7 +69,10 @@ const IDM_TIME: f64 = 55.59300889007155;
 fn seeded_policy() -> PolicyWeights {
     let cfg = Preset::Cpu.net();
     let (_, map) = QNetwork::init(&cfg, 99, &candle_core::Device::Cpu).unwrap();
-    let manifest = Manifest::new("cpu", cfg, 0, 99, "test").to_json().unwrap();
+    let scaling = ObsScaling::for_world(&WorldConfig::default());
+    let manifest = Manifest::new("cpu", cfg, &scaling, 0, 99, "test")
+        .to_json()
+        .unwrap();
     let bytes = to_safetensors(&map).unwrap();
     PolicyWeights::from_weights(load_weights(&manifest, &bytes).unwrap())
 }
@@ -83,7 +88,7 @@ fn run_to_completion(policy: Option<&PolicyWeights>) -> Vec<(&'static str, RunMe
     // Batches of uneven size, as animation frames at top speed give.
     let mut n = 7;
     while !session.done() {
-        session.step(n);
+        session.step(n).unwrap();
         n = n % 50 + 13;
     }
     session

@@ -5,10 +5,15 @@
 //! must agree to float rounding (summation order differs between SIMD widths).
 
 use candle_core::Device;
-use ecodrive_core::agent::STACK;
-use ecodrive_core::ego::sensors::OBS_LEN;
+use ecodrive_core::WorldConfig;
+use ecodrive_core::agent::{Obs, STACK};
+use ecodrive_core::ego::sensors::{OBS_LEN, ObsScaling};
 use ecodrive_core::network::weights::to_safetensors;
-use ecodrive_core::network::{Manifest, NetworkSource, Preset, QNetwork, Weights};
+use ecodrive_core::network::{Manifest, Preset, QNetwork, Weights};
+
+fn scaling() -> ObsScaling {
+    ObsScaling::for_world(&WorldConfig::default())
+}
 
 #[cfg(target_arch = "wasm32")]
 use wasm_bindgen_test::*;
@@ -36,12 +41,11 @@ fn q_values() -> Vec<f32> {
     let dev = Device::Cpu;
     let cfg = Preset::Cpu.net();
     let (_, map) = QNetwork::init(&cfg, 20261214, &dev).unwrap();
-    let manifest = Manifest::new("cpu", cfg, 0, 20261214, "test")
+    let manifest = Manifest::new("cpu", cfg, &scaling(), 0, 20261214, "test")
         .to_json()
         .unwrap();
     let bytes = to_safetensors(&map).unwrap();
     let weights = ecodrive_web::api::load_weights(&manifest, &bytes).unwrap();
-    let mut source = NetworkSource::new(weights.net, dev);
     // A camera stack with structure in every channel, and a plausible vector sequence.
     let side = 80;
     let stack: Vec<u8> = (0..12 * side * side)
@@ -51,14 +55,17 @@ fn q_values() -> Vec<f32> {
             ((r * 3 + col * 5 + c * 17 + (r * col) % 7) % 256) as u8
         })
         .collect();
-    source.set_image(&stack);
     let mut vectors = [[0.0f32; OBS_LEN]; STACK];
     for (k, v) in vectors.iter_mut().enumerate() {
         for (j, x) in v.iter_mut().enumerate() {
             *x = ((k * OBS_LEN + j) as f32 * 0.37).fract() - 0.2;
         }
     }
-    source.q_values(&vectors).unwrap()
+    let obs = Obs {
+        vectors,
+        image: Some(stack.into_boxed_slice()),
+    };
+    weights.net.q_values(&obs, &dev).unwrap()
 }
 
 #[cfg_attr(target_arch = "wasm32", wasm_bindgen_test)]
@@ -85,7 +92,9 @@ fn forward_pass_matches_the_native_golden() {
 #[cfg_attr(not(target_arch = "wasm32"), test)]
 fn bad_weights_are_explained() {
     let cfg = Preset::Smoke.net();
-    let manifest = Manifest::new("smoke", cfg, 0, 1, "test").to_json().unwrap();
+    let manifest = Manifest::new("smoke", cfg, &scaling(), 0, 1, "test")
+        .to_json()
+        .unwrap();
     let err = ecodrive_web::api::load_weights(&manifest, b"not safetensors").unwrap_err();
     assert!(err.to_string().contains("safetensors"), "{err}");
     let err = ecodrive_web::api::load_weights("{}", b"").unwrap_err();

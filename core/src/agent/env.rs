@@ -7,9 +7,10 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::action::Action;
-use super::controller::{Controller, Event};
+use super::controller::Event;
+use super::hybrid::Pilot;
 use super::manager::Mode;
-use super::obs::{Obs, VectorStack};
+use super::obs::{Obs, Observer};
 use super::reward::{DecisionOutcome, RewardTerms, RewardWeights, lstr};
 use crate::camera::Camera;
 use crate::config::WorldConfig;
@@ -88,6 +89,8 @@ pub struct StepInfo {
     /// The overrides of this decision.
     pub events: Vec<Event>,
     pub lane_change_started: bool,
+    /// The ego's speed at the decision's end, m/s.
+    pub speed: f64,
     /// A safety rule overrode the learned action.
     pub overridden: bool,
     pub collided: bool,
@@ -121,28 +124,23 @@ pub struct Env {
     cfg: EnvConfig,
     world: Option<World>,
     scenario: Option<Scenario>,
-    controller: Controller,
-    stack: VectorStack,
-    /// The ego's last perception, for the decision in which it leaves the road.
-    last: Option<Perception>,
-    /// Renders one frame per decision (the kept frames) when the camera is on.
-    camera: Option<Camera>,
+    /// The hybrid agent's physics step, the same as in evaluation.
+    pilot: Pilot,
+    /// What the ego perceives at the pending decision (its last perception once it has
+    /// left the road).
+    at: Option<Perception>,
 }
 
 impl Env {
     pub fn new(cfg: EnvConfig) -> Result<Self> {
         cfg.validate()?;
-        let camera = cfg
-            .camera
-            .then(|| Camera::new(cfg.world.ego.decision_every));
+        let pilot = Pilot::new(Observer::new(None, cfg.camera));
         Ok(Self {
             cfg,
             world: None,
             scenario: None,
-            controller: Controller::new(),
-            stack: VectorStack::default(),
-            last: None,
-            camera,
+            pilot,
+            at: None,
         })
     }
 
@@ -153,7 +151,12 @@ impl Env {
     /// The camera, when on: its newest kept frame ([`Camera::input`]) is what a replay
     /// memory stores once and shares between overlapping stacks.
     pub fn camera(&self) -> Option<&Camera> {
-        self.camera.as_ref()
+        self.pilot.observer().camera()
+    }
+
+    /// The observation of the pending decision (None before the first reset).
+    pub fn obs(&self) -> Option<&Obs> {
+        self.pilot.observer().obs()
     }
 
     /// The world of the current episode.
@@ -191,27 +194,15 @@ impl Env {
         while world.ego_run().is_none() {
             world.step(&EgoCommand::default());
         }
-        let p = perceive(&world)
+        self.pilot.reset();
+        let (p, _) = self
+            .pilot
+            .perceive(&world)?
             .ok_or_else(|| Error::Env("the ego left the road in its entry step".into()))?;
-        self.controller.reset();
-        self.stack.clear();
-        self.stack.push(p.vector());
-        if let Some(cam) = self.camera.as_mut() {
-            cam.reset(&world)?;
-        }
-        self.last = Some(p);
+        self.at = Some(p);
         self.world = Some(world);
         self.scenario = Some(scenario);
-        self.obs()
-    }
-
-    fn obs(&self) -> Result<Obs> {
-        let vectors = self
-            .stack
-            .frames()
-            .ok_or_else(|| Error::Env("no observation before reset".into()))?;
-        let image = self.camera.as_ref().map(|c| Box::from(c.tensor()));
-        Ok(Obs { vectors, image })
+        self.pilot.obs().cloned()
     }
 
     /// Runs one decision with the learned action `action` (an index in 0..13).
@@ -225,14 +216,18 @@ impl Env {
             Some(r) if !r.done() => r.clone(),
             _ => return Err(Error::Env("the episode is over: call reset".into())),
         };
-        self.controller.decide(action);
-        let every = self.cfg.world.ego.decision_every;
+        let start = self
+            .at
+            .ok_or_else(|| Error::Env("the ego was never perceived".into()))?;
+        self.pilot.decide(action);
         let mut mode_steps = [0u32; 4];
         let (mut overridden, mut physics_steps) = (false, 0);
         let (mut accel_sum, mut accel_n) = (0.0, 0u32);
-        for _ in 0..every {
-            let Some(p) = perceive(world) else { break };
-            let d = self.controller.command(world, &p);
+        let mut p = start;
+        // The decision's physics steps, until the observer's clock calls the next decision
+        // or the episode ends.
+        let decided = loop {
+            let d = self.pilot.command(world, &p);
             mode_steps[d.mode.index()] += 1;
             overridden |= d.dangerous;
             world.step(&d.cmd);
@@ -242,28 +237,34 @@ impl Env {
                 accel_n += 1;
             }
             if world.ego_run().is_none_or(|r| r.done()) {
-                break;
+                break false;
             }
-        }
+            match self.pilot.perceive(world)? {
+                Some((next, decides)) => {
+                    p = next;
+                    if decides {
+                        break true;
+                    }
+                }
+                None => break false,
+            }
+        };
+        // An episode that ends inside a decision still shows the state it ended in, while
+        // the ego is on the road. After the exit the decision's first perception stands in
+        // (past the line, so R_GP is 0 and only its speed matters).
+        let end = if decided {
+            p
+        } else if let Some(last) = perceive(world) {
+            self.pilot.observer_mut().keep_last(world, &last)?;
+            last
+        } else {
+            start
+        };
+        self.at = Some(end);
         let run = world
             .ego_run()
             .cloned()
             .ok_or_else(|| Error::Env("the ego's run record is gone".into()))?;
-        // After the exit the ego is off the road: its last perception stands in (past the
-        // line, so R_GP is 0 and only its speed matters).
-        let end = match perceive(world) {
-            Some(p) => {
-                self.stack.push(p.vector());
-                if let Some(cam) = self.camera.as_mut() {
-                    cam.keep(world)?;
-                }
-                self.last = Some(p);
-                p
-            }
-            None => self
-                .last
-                .ok_or_else(|| Error::Env("the ego was never perceived".into()))?,
-        };
         let collided = run.collisions > run0.collisions;
         let lane_change_started = run.lane_changes > run0.lane_changes;
         let outcome = DecisionOutcome {
@@ -285,7 +286,7 @@ impl Env {
         };
         let terms = lstr(&outcome, &self.cfg.weights);
         Ok(Step {
-            obs: self.obs()?,
+            obs: self.pilot.obs()?.clone(),
             reward: terms.total,
             terminated: run.terminated(),
             truncated: run.truncated(),
@@ -294,8 +295,9 @@ impl Env {
                 action,
                 physics_steps,
                 mode_steps,
-                events: self.controller.take_events(),
+                events: self.pilot.take_events(),
                 lane_change_started,
+                speed: end.v,
                 overridden,
                 collided,
                 status: run.status,

@@ -144,8 +144,8 @@ pub(crate) mod tests {
             radar: Radar {
                 d_f: RADAR_RANGE,
                 v_f: LIMIT,
-                d_l: RADAR_RANGE,
-                d_r: RADAR_RANGE,
+                gap_left: RADAR_RANGE,
+                gap_right: RADAR_RANGE,
                 has_left: true,
                 has_right: true,
             },

@@ -7,16 +7,30 @@ use rand_chacha::ChaCha8Rng;
 
 use super::action::{ACTION_COUNT, Action};
 use super::obs::Obs;
+use crate::ego::sensors::ObsScaling;
+use crate::error::Result;
 
 /// Picks the learned policy's action at each decision.
 pub trait ActionSource {
-    fn pick(&mut self, obs: &Obs) -> Action;
+    /// The action for this observation; an error (a failed forward pass) ends the run.
+    fn pick(&mut self, obs: &Obs) -> Result<Action>;
+
+    /// Whether the observations need the camera stack.
+    fn uses_camera(&self) -> bool {
+        false
+    }
+
+    /// The observation scaling the source was trained with, when it was trained for a
+    /// particular world (the agent refuses other worlds); None: any world's own.
+    fn trained_scaling(&self) -> Option<ObsScaling> {
+        None
+    }
 }
 
 /// A closure is a source (scripted drivers in tests).
 impl<F: FnMut(&Obs) -> Action> ActionSource for F {
-    fn pick(&mut self, obs: &Obs) -> Action {
-        self(obs)
+    fn pick(&mut self, obs: &Obs) -> Result<Action> {
+        Ok(self(obs))
     }
 }
 
@@ -25,8 +39,8 @@ impl<F: FnMut(&Obs) -> Action> ActionSource for F {
 pub struct FixedAction(pub Action);
 
 impl ActionSource for FixedAction {
-    fn pick(&mut self, _: &Obs) -> Action {
-        self.0
+    fn pick(&mut self, _: &Obs) -> Result<Action> {
+        Ok(self.0)
     }
 }
 
@@ -45,9 +59,8 @@ impl RandomActions {
 }
 
 impl ActionSource for RandomActions {
-    fn pick(&mut self, _: &Obs) -> Action {
+    fn pick(&mut self, _: &Obs) -> Result<Action> {
         use rand::RngExt;
-        let i = self.rng.random_range(0..ACTION_COUNT);
-        Action::from_index(i).unwrap_or(Action::KEEP)
+        Action::try_from_index(self.rng.random_range(0..ACTION_COUNT))
     }
 }

@@ -4,6 +4,7 @@
 
 use super::LaneChangeRule;
 use crate::ego::sensors::{Perception, RADAR_RANGE, perceive};
+use crate::error::Result;
 use crate::policy::Policy;
 use crate::world::{EgoCommand, Idm, SignalCommit, World, signal_commit};
 
@@ -84,8 +85,9 @@ impl Policy for IdmPolicy {
         "idm"
     }
 
-    fn act(&mut self, world: &World) -> EgoCommand {
-        self.rules
-            .command(world, |p, idm, commit| idm_accel(idm, p, commit))
+    fn act(&mut self, world: &World) -> Result<EgoCommand> {
+        Ok(self
+            .rules
+            .command(world, |p, idm, commit| idm_accel(idm, p, commit)))
     }
 }

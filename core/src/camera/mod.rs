@@ -9,9 +9,9 @@
 //! stay vertical). Depth range [`NEAR`]..[`FAR`].
 //!
 //! Pipeline: [`Scene`] (built from a [`World`](crate::World) or by hand) -> [`Renderer`]
-//! (320x160 RGB8 [`Frame`]) -> [`preprocess::resize`] (3x80x80) -> [`FrameStack`]
-//! (12x80x80 plus the 4x13 vector sequence); [`Camera`] ties them together and renders only
-//! the frames the agent keeps.
+//! (320x160 RGB8 [`Frame`]) -> [`preprocess::resize`] (3x80x80); [`Camera`] ties them
+//! together. The agent's observer renders only the frames it keeps and stacks them
+//! ([`crate::agent::obs`]).
 //!
 //! Determinism: only f32/f64 `+ - * /`, `sqrt`, `floor`/`ceil` and integer arithmetic, in
 //! a fixed order, so a scene gives the same bytes natively and in wasm.
@@ -27,7 +27,7 @@ mod scenery;
 mod signal;
 
 pub use pipeline::Camera;
-pub use preprocess::{FrameStack, INPUT_SIZE, Input, N_STACK, Sequence, TENSOR_LEN};
+pub use preprocess::{INPUT_PLANE, INPUT_SIZE, Input};
 pub use render::Renderer;
 pub use scene::{RoadGeometry, Scene, SceneVehicle};
 

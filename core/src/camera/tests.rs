@@ -1,12 +1,11 @@
 //! Semantic checks of the camera: what is drawn where, and the bytes of a fixed frame.
 
 use super::palette::{self, SHADE_LEFT, SHADE_REAR, SHADE_RIGHT, SHADE_TOP};
-use super::preprocess::{self, INPUT_PLANE, N_STACK};
+use super::preprocess::{self, INPUT_PLANE};
 use super::signal::LAMP_HEIGHTS;
 use super::*;
-use crate::config::{RoadConfig, WorldConfig};
-use crate::world::{EgoCommand, Phase, VehicleType, World};
-use rand::SeedableRng;
+use crate::config::RoadConfig;
+use crate::world::{Phase, VehicleType};
 
 const EGO_LANE: usize = 2;
 
@@ -231,38 +230,4 @@ fn resize_averages_each_four_by_two_block() {
     assert_eq!(input[1], 7);
     assert!(input[INPUT_PLANE..2 * INPUT_PLANE].iter().all(|&g| g == 10));
     assert!(input[2 * INPUT_PLANE..].iter().all(|&b| b == 200));
-}
-
-#[test]
-fn the_stack_starts_full_and_keeps_one_frame_per_decision() {
-    let cfg = WorldConfig::default();
-    let scenario: crate::Scenario = "C30S20".parse().expect("valid");
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-    let mut world = World::new(&cfg, Some(scenario.entry()), &mut rng).expect("world");
-    let mut cam = Camera::new(cfg.ego.decision_every);
-    assert!(matches!(cam.reset(&world), Err(crate::Error::NoEgo)));
-    while world.ego_vehicle().is_none() {
-        world.step(&EgoCommand::default());
-    }
-    let drive = EgoCommand {
-        accel: 1.0,
-        ..EgoCommand::default()
-    };
-    cam.reset(&world).expect("ego on the road");
-    let one = 3 * INPUT_PLANE;
-    let first = *cam.input();
-    assert!(cam.tensor().chunks_exact(one).all(|f| f == first));
-    assert_eq!(cam.sequence(), [cam.sequence()[0]; N_STACK]);
-    let mut kept = 0;
-    for _ in 0..4 * cfg.ego.decision_every {
-        world.step(&drive);
-        kept += usize::from(cam.step(&world).expect("ego on the road"));
-    }
-    assert_eq!(kept, 4);
-    assert_eq!(cam.rendered(), 5, "only kept frames are rendered");
-    // The newest frame is last and the first frame has been pushed out.
-    assert_eq!(&cam.tensor()[3 * one..], &cam.input()[..]);
-    assert_ne!(&cam.tensor()[..one], &first[..]);
-    let speeds: Vec<f32> = cam.sequence().iter().map(|o| o[10]).collect();
-    assert!(speeds.windows(2).all(|w| w[0] < w[1]), "{speeds:?}");
 }

@@ -1,6 +1,10 @@
 //! The ego's sensors: three radars, the warnings built on them, V2I SPaT and OBD, and the
 //! 13-value observation vector with its scales.
 
+use serde::{Deserialize, Serialize};
+
+use crate::config::WorldConfig;
+use crate::error::{Error, Result};
 use crate::world::{Kind, Phase, Vehicle, World};
 
 /// Radar range, m.
@@ -20,9 +24,10 @@ pub struct Radar {
     pub d_f: f64,
     pub v_f: f64,
     /// Smallest bumper gap to any vehicle in the left / right lane (0 when overlapping,
-    /// 100 when there is none within range or no lane).
-    pub d_l: f64,
-    pub d_r: f64,
+    /// 100 when there is none within range or no lane). Not the paper's d_r, which is
+    /// [`Perception::d_r`], the distance to the stop line.
+    pub gap_left: f64,
+    pub gap_right: f64,
     pub has_left: bool,
     pub has_right: bool,
 }
@@ -51,19 +56,76 @@ pub struct Perception {
     pub lane: usize,
 }
 
-/// Divisors that bring each observation to about [0, 1], in vector order. Acceleration is
-/// shifted by the EB deceleration first so [-5, 3] maps to [0, 1].
-pub const OBS_SCALES: [f32; OBS_LEN] = [
-    20.0, 3.0, 41.0, 1.0, 1.0, 1.0, 1.0, 510.0, 100.0, 13.889, 13.889, 8.0, 4.0,
-];
-/// Offsets added before scaling, in vector order.
-pub const OBS_OFFSETS: [f32; OBS_LEN] = [
-    0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 5.0, 0.0,
-];
 /// Names of the vector's entries, in order.
 pub const OBS_NAMES: [&str; OBS_LEN] = [
     "t_g", "t_y", "t_r", "w_f", "w_l", "w_r", "w_c", "d_r", "d_f", "v_f", "v", "a", "lane",
 ];
+
+/// How the 13 raw values are brought to about [0, 1]: `(raw + offset) / scale`, entry by
+/// entry in vector order. The scales are the world's own figures (phase durations, stop
+/// line, radar range, speed limit, acceleration range, lanes), so a network trained in one
+/// world is fed correctly there, and [`ObsScaling::check_fits`] refuses to feed it another.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ObsScaling {
+    pub offsets: [f32; OBS_LEN],
+    pub scales: [f32; OBS_LEN],
+}
+
+impl ObsScaling {
+    /// The scaling of `cfg`'s world. Each figure is rounded to a thousandth of its unit (a
+    /// scale needs no finer grain), which keeps the default world's speed limit at the
+    /// 13.889 m/s that networks trained before the scaling was derived were fed with.
+    pub fn for_world(cfg: &WorldConfig) -> Self {
+        let (s, road, ego) = (&cfg.signal, &cfg.road, &cfg.ego);
+        let figure = |x: f64| ((x * 1000.0).round() / 1000.0) as f32;
+        let limit = figure(road.speed_limit);
+        let mut offsets = [0.0; OBS_LEN];
+        // Acceleration is shifted by the emergency deceleration, so [-eb, a_max] maps to [0, 1].
+        offsets[11] = figure(ego.eb_decel);
+        Self {
+            offsets,
+            scales: [
+                figure(s.green),
+                figure(s.yellow),
+                // t_r counts down the red and the all-red that follows it.
+                figure(s.red + s.all_red),
+                1.0,
+                1.0,
+                1.0,
+                1.0,
+                figure(road.stop_line),
+                figure(RADAR_RANGE),
+                limit,
+                limit,
+                figure(ego.max_accel + ego.eb_decel),
+                // Lane indices 0..lanes; a one-lane road keeps its 0.
+                road.lanes.saturating_sub(1).max(1) as f32,
+            ],
+        }
+    }
+
+    /// The scaled observation vector of `p`.
+    pub fn apply(&self, p: &Perception) -> [f32; OBS_LEN] {
+        let raw = p.raw();
+        std::array::from_fn(|k| (raw[k] as f32 + self.offsets[k]) / self.scales[k])
+    }
+
+    /// Ok when a network trained with `self` may be fed from a world scaled as `world`;
+    /// otherwise an error naming the first entry that differs.
+    pub fn check_fits(&self, world: &ObsScaling) -> Result<()> {
+        let pairs = |s: &ObsScaling| std::iter::zip(s.offsets, s.scales);
+        for ((name, mine), theirs) in OBS_NAMES.iter().zip(pairs(self)).zip(pairs(world)) {
+            if mine != theirs {
+                return Err(Error::Weights(format!(
+                    "the network was trained for another world: its observation {name} is \
+                     (x + {}) / {}, this world's is (x + {}) / {} (see ObsScaling::for_world)",
+                    mine.0, mine.1, theirs.0, theirs.1
+                )));
+            }
+        }
+        Ok(())
+    }
+}
 
 /// The forward-warning distance W_d = 3 m + max(v - v_f, 0)^2 / (2 * 3 m/s^2).
 pub fn forward_warning_distance(v: f64, v_f: f64) -> f64 {
@@ -99,13 +161,13 @@ pub fn radar(world: &World, i: usize) -> Radar {
             .fold(RADAR_RANGE, f64::min);
         (d, true)
     };
-    let (d_l, has_left) = side(lane.checked_sub(1));
-    let (d_r, has_right) = side((lane + 1 < lanes).then_some(lane + 1));
+    let (gap_left, has_left) = side(lane.checked_sub(1));
+    let (gap_right, has_right) = side((lane + 1 < lanes).then_some(lane + 1));
     Radar {
         d_f,
         v_f,
-        d_l,
-        d_r,
+        gap_left,
+        gap_right,
         has_left,
         has_right,
     }
@@ -115,8 +177,8 @@ pub fn radar(world: &World, i: usize) -> Radar {
 pub fn warnings(radar: &Radar, v: f64, collided: bool) -> Warnings {
     Warnings {
         w_f: radar.d_f <= forward_warning_distance(v, radar.v_f),
-        w_l: radar.has_left && radar.d_l <= SIDE_WARNING,
-        w_r: radar.has_right && radar.d_r <= SIDE_WARNING,
+        w_l: radar.has_left && radar.gap_left <= SIDE_WARNING,
+        w_r: radar.has_right && radar.gap_right <= SIDE_WARNING,
         w_c: collided,
     }
 }
@@ -163,12 +225,6 @@ impl Perception {
             self.lane as f64,
         ]
     }
-
-    /// The observation vector scaled with [`OBS_OFFSETS`] and [`OBS_SCALES`].
-    pub fn vector(&self) -> [f32; OBS_LEN] {
-        let raw = self.raw();
-        std::array::from_fn(|k| (raw[k] as f32 + OBS_OFFSETS[k]) / OBS_SCALES[k])
-    }
 }
 
 #[cfg(test)]
@@ -214,15 +270,15 @@ mod tests {
     fn side_radars_measure_bumper_gaps_and_missing_lanes() {
         let (w, i) = scene((0, 100.0, 10.0), &[(1, 102.0, 5.0), (1, 150.0, 5.0)]);
         let r = radar(&w, i);
-        assert!(!r.has_left && r.d_l == RADAR_RANGE);
+        assert!(!r.has_left && r.gap_left == RADAR_RANGE);
         assert!(
-            r.has_right && r.d_r == 0.0,
+            r.has_right && r.gap_right == 0.0,
             "overlapping gives 0, got {}",
-            r.d_r
+            r.gap_right
         );
         let (w, i) = scene((2, 100.0, 10.0), &[(1, 114.5, 5.0), (3, 80.0, 5.0)]);
         let r = radar(&w, i);
-        assert_eq!((r.d_l, r.d_r), (10.0, 15.5));
+        assert_eq!((r.gap_left, r.gap_right), (10.0, 15.5));
     }
 
     #[test]
@@ -233,8 +289,8 @@ mod tests {
         let base = Radar {
             d_f: 9.0,
             v_f: 4.0,
-            d_l: 2.0,
-            d_r: 2.1,
+            gap_left: 2.0,
+            gap_right: 2.1,
             has_left: true,
             has_right: true,
         };
@@ -243,7 +299,7 @@ mod tests {
         let w = warnings(&Radar { d_f: 9.01, ..base }, 10.0, true);
         assert!(!w.w_f && w.w_c);
         let no_lane = Radar {
-            d_l: 0.0,
+            gap_left: 0.0,
             has_left: false,
             ..base
         };
@@ -258,8 +314,8 @@ mod tests {
             radar: Radar {
                 d_f: 100.0,
                 v_f: 13.889,
-                d_l: 100.0,
-                d_r: 100.0,
+                gap_left: 100.0,
+                gap_right: 100.0,
                 has_left: true,
                 has_right: true,
             },
@@ -269,12 +325,45 @@ mod tests {
             a: 3.0,
             lane: 4,
         };
-        let v = p.vector();
+        let scaling = ObsScaling::for_world(&WorldConfig::default());
+        let v = scaling.apply(&p);
         assert_eq!(v.len(), OBS_LEN);
         assert_eq!(&v[..3], &[0.0, 0.0, 1.0]);
         for (k, x) in v.iter().enumerate() {
             assert!((0.0..=1.0 + 1e-6).contains(x), "{} = {x}", OBS_NAMES[k]);
         }
-        assert_eq!(Perception { a: -5.0, ..p }.vector()[11], 0.0);
+        assert_eq!(scaling.apply(&Perception { a: -5.0, ..p })[11], 0.0);
+    }
+
+    #[test]
+    fn the_default_world_keeps_the_scaling_early_networks_were_trained_with() {
+        let legacy = ObsScaling {
+            offsets: [
+                0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 5.0, 0.0,
+            ],
+            scales: [
+                20.0, 3.0, 41.0, 1.0, 1.0, 1.0, 1.0, 510.0, 100.0, 13.889, 13.889, 8.0, 4.0,
+            ],
+        };
+        assert_eq!(ObsScaling::for_world(&WorldConfig::default()), legacy);
+    }
+
+    #[test]
+    fn a_network_scaled_for_another_signal_plan_does_not_fit() {
+        let default = ObsScaling::for_world(&WorldConfig::default());
+        default.check_fits(&default).unwrap();
+        let mut cfg = WorldConfig::default();
+        cfg.signal.green = 30.0;
+        let err = default
+            .check_fits(&ObsScaling::for_world(&cfg))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("t_g") && err.contains("30"), "{err}");
+        cfg = WorldConfig::default();
+        cfg.road.stop_line = 300.0;
+        let err = default
+            .check_fits(&ObsScaling::for_world(&cfg))
+            .unwrap_err();
+        assert!(err.to_string().contains("d_r"), "{err}");
     }
 }

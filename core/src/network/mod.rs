@@ -1,5 +1,6 @@
 //! The policy network (feature `nn`): the paper's multi-stream Dueling DQN in candle, its
-//! presets, the im2col convolution, and weights as safetensors bytes with a JSON manifest.
+//! presets, the im2col convolution, weights as safetensors bytes with a JSON manifest, and
+//! the hybrid agent built from them ([`Weights::agent`]).
 //! It lives in core so the trainer, the evaluation and the wasm page run the same code.
 
 pub mod agent;
@@ -8,7 +9,7 @@ pub mod conv;
 pub mod model;
 pub mod weights;
 
-pub use agent::{NetworkAgent, NetworkSource};
+pub use agent::NetworkSource;
 pub use config::{NetConfig, Preset};
 pub use model::QNetwork;
 pub use weights::{Manifest, Weights};

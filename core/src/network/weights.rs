@@ -11,7 +11,7 @@ use super::config::NetConfig;
 use super::model::QNetwork;
 use crate::agent::RewardWeights;
 use crate::agent::action::ACTION_COUNT;
-use crate::ego::sensors::{OBS_LEN, OBS_OFFSETS, OBS_SCALES};
+use crate::ego::sensors::{OBS_LEN, ObsScaling};
 use crate::error::{Error, Result};
 
 /// Version of the manifest's layout.
@@ -25,7 +25,8 @@ pub struct Manifest {
     /// The preset's name the network was built from.
     pub preset: String,
     pub net: NetConfig,
-    /// Observation scaling the network was trained with ([`OBS_SCALES`], [`OBS_OFFSETS`]).
+    /// Observation scaling the network was trained with ([`ObsScaling`]: the training
+    /// world's figures); the agent refuses a world whose scaling differs.
     pub obs_scales: Vec<f32>,
     pub obs_offsets: Vec<f32>,
     pub actions: usize,
@@ -40,14 +41,21 @@ pub struct Manifest {
 }
 
 impl Manifest {
-    /// A manifest for weights trained now, with this build's observation scaling.
-    pub fn new(preset: &str, net: NetConfig, steps: u64, seed: u64, commit: &str) -> Self {
+    /// A manifest for weights trained now, fed with `scaling`.
+    pub fn new(
+        preset: &str,
+        net: NetConfig,
+        scaling: &ObsScaling,
+        steps: u64,
+        seed: u64,
+        commit: &str,
+    ) -> Self {
         Self {
             format: MANIFEST_FORMAT,
             preset: preset.to_string(),
             net,
-            obs_scales: OBS_SCALES.to_vec(),
-            obs_offsets: OBS_OFFSETS.to_vec(),
+            obs_scales: scaling.scales.to_vec(),
+            obs_offsets: scaling.offsets.to_vec(),
             actions: ACTION_COUNT,
             steps,
             seed,
@@ -60,9 +68,32 @@ impl Manifest {
         serde_json::to_string_pretty(self).map_err(|e| Error::Weights(e.to_string()))
     }
 
-    /// Parses a manifest and checks it fits this build: same format, action count and
-    /// observation scaling (a network fed differently scaled inputs would silently drive
-    /// badly).
+    /// The observation scaling the network was trained with.
+    pub fn scaling(&self) -> Result<ObsScaling> {
+        let fit = |v: &[f32], what: &str| {
+            <[f32; OBS_LEN]>::try_from(v).map_err(|_| {
+                Error::Weights(format!(
+                    "manifest: {what} has {} entries, not {OBS_LEN}",
+                    v.len()
+                ))
+            })
+        };
+        let scaling = ObsScaling {
+            offsets: fit(&self.obs_offsets, "obs_offsets")?,
+            scales: fit(&self.obs_scales, "obs_scales")?,
+        };
+        if scaling.offsets.iter().any(|o| !o.is_finite())
+            || scaling.scales.iter().any(|s| !(s.is_finite() && *s > 0.0))
+        {
+            return Err(Error::Weights(
+                "manifest: observation scaling must be finite, with scales > 0".into(),
+            ));
+        }
+        Ok(scaling)
+    }
+
+    /// Parses a manifest and checks it fits this build: same format and action count, and
+    /// a usable observation scaling (whether it fits a world is [`Weights::agent`]'s check).
     pub fn from_json(text: &str) -> Result<Self> {
         let m: Manifest =
             serde_json::from_str(text).map_err(|e| Error::Weights(format!("manifest: {e}")))?;
@@ -78,14 +109,7 @@ impl Manifest {
                 m.actions
             )));
         }
-        if m.obs_scales.len() != OBS_LEN
-            || m.obs_scales != OBS_SCALES
-            || m.obs_offsets != OBS_OFFSETS
-        {
-            return Err(Error::Weights(
-                "observation scaling differs from this build's OBS_SCALES/OBS_OFFSETS".into(),
-            ));
-        }
+        m.scaling()?;
         m.net.validate()?;
         Ok(m)
     }
@@ -137,7 +161,12 @@ pub fn tensors_to_safetensors(tensors: &HashMap<String, Tensor>) -> Result<Vec<u
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::WorldConfig;
     use crate::network::config::Preset;
+
+    fn scaling() -> ObsScaling {
+        ObsScaling::for_world(&WorldConfig::default())
+    }
 
     #[test]
     fn weights_round_trip_through_bytes_and_give_the_same_q_values() {
@@ -147,7 +176,7 @@ mod tests {
         let bytes = to_safetensors(&map).unwrap();
         let manifest = Manifest {
             reward: "energy=0.4".parse().unwrap(),
-            ..Manifest::new("vector", cfg, 1234, 11, "abc")
+            ..Manifest::new("vector", cfg, &scaling(), 1234, 11, "abc")
         };
         let json = manifest.to_json().unwrap();
         let loaded = Weights::from_bytes(&json, &bytes, &dev).unwrap();
@@ -174,12 +203,35 @@ mod tests {
         let dev = Device::Cpu;
         let (_, map) = QNetwork::init(&Preset::Vector.net(), 1, &dev).unwrap();
         let bytes = to_safetensors(&map).unwrap();
-        let mut m = Manifest::new("smoke", Preset::Smoke.net(), 0, 1, "x");
+        let mut m = Manifest::new("smoke", Preset::Smoke.net(), &scaling(), 0, 1, "x");
         let err = Weights::from_bytes(&m.to_json().unwrap(), &bytes, &dev).unwrap_err();
         assert!(err.to_string().contains("do not fit"), "{err}");
-        m.obs_scales[0] = 99.0;
+        m.obs_scales[0] = 0.0;
         let err = Manifest::from_json(&m.to_json().unwrap()).unwrap_err();
         assert!(err.to_string().contains("scaling"), "{err}");
+        m.obs_scales.pop();
+        let err = Manifest::from_json(&m.to_json().unwrap()).unwrap_err();
+        assert!(err.to_string().contains("obs_scales has 12"), "{err}");
         assert!(Weights::from_bytes("{}", &bytes, &dev).is_err());
+    }
+
+    #[test]
+    fn a_network_trained_for_another_world_is_refused_when_the_agent_is_built() {
+        let dev = Device::Cpu;
+        let cfg = Preset::Vector.net();
+        let (_, map) = QNetwork::init(&cfg, 1, &dev).unwrap();
+        let bytes = to_safetensors(&map).unwrap();
+        let json = Manifest::new("vector", cfg, &scaling(), 0, 1, "x")
+            .to_json()
+            .unwrap();
+        let weights = Weights::from_bytes(&json, &bytes, &dev).unwrap();
+        let mut world = WorldConfig::default();
+        assert!(weights.agent(&world).is_ok());
+        world.road.stop_line = 400.0;
+        let err = weights.agent(&world).unwrap_err().to_string();
+        assert!(
+            err.contains("another world") && err.contains("d_r"),
+            "{err}"
+        );
     }
 }

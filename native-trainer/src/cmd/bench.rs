@@ -7,8 +7,7 @@ use std::time::Instant;
 use anyhow::Result;
 use candle_core::{Device, Module, Tensor};
 use candle_nn::VarBuilder;
-use ecodrive_core::agent::{ACTION_COUNT, Env, EnvConfig, STACK};
-use ecodrive_core::camera::Camera;
+use ecodrive_core::agent::{ACTION_COUNT, Env, EnvConfig, Obs, STACK};
 use ecodrive_core::ego::sensors::OBS_LEN;
 use ecodrive_core::network::Preset;
 use ecodrive_core::network::conv::Conv;
@@ -48,22 +47,18 @@ pub fn run(args: Args) -> Result<()> {
 }
 
 fn env_steps(n: u64) -> Result<()> {
-    let mut env = Env::new(EnvConfig::default())?;
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     for camera in [false, true] {
-        let mut cam = Camera::new(env.config().world.ego.decision_every);
+        let mut env = Env::new(EnvConfig {
+            camera,
+            ..EnvConfig::default()
+        })?;
         let (mut steps, mut episode) = (0u64, 0u64);
         let t = Instant::now();
         while steps < n {
             env.reset(100 + episode, None)?;
-            if let (true, Some(w)) = (camera, env.world()) {
-                cam.reset(w)?;
-            }
             loop {
                 let s = env.step(rng.random_range(0..ACTION_COUNT))?;
-                if let (true, Some(w)) = (camera, env.world()) {
-                    cam.keep(w).ok();
-                }
                 steps += 1;
                 if s.terminated || s.truncated || steps >= n {
                     break;
@@ -152,10 +147,14 @@ fn learner(preset: Preset) -> Result<()> {
     };
     let reps = if preset == Preset::Paper { 3 } else { 10 };
     let update = time(reps, || l.update(&b))?;
-    let one_img = if cfg.net.conv.is_some() { IMAGE_LEN } else { 0 };
-    let act = time(20, || {
-        l.greedy(&b.images[..one_img], &b.vectors[..STACK * OBS_LEN])
-    })?;
+    let obs = Obs {
+        vectors: [[0.5; OBS_LEN]; STACK],
+        image: cfg
+            .net
+            .conv
+            .map(|_| vec![128; IMAGE_LEN].into_boxed_slice()),
+    };
+    let act = time(20, || l.greedy(&obs))?;
     println!(
         "learner {:>6}: {} parameters, batch {n}: {:.1} updates/s ({:.0} ms each); batch-1 action {:.2} ms; one update per {} decisions",
         preset.name(),

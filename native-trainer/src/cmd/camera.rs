@@ -8,9 +8,12 @@ mod sheet;
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Result, ensure};
+use anyhow::{Context, Result, ensure};
+use ecodrive_core::agent::STACK;
+use ecodrive_core::agent::obs::Observer;
 use ecodrive_core::camera::preprocess::INPUT_PLANE;
-use ecodrive_core::camera::{Camera, HEIGHT, INPUT_SIZE, Input, N_STACK, Renderer, Scene, WIDTH};
+use ecodrive_core::camera::{Camera, HEIGHT, INPUT_SIZE, Input, Renderer, Scene, WIDTH};
+use ecodrive_core::ego::sensors::perceive;
 use ecodrive_core::world::{DT, EgoCommand, World};
 use ecodrive_core::{Scenario, WorldConfig};
 
@@ -67,26 +70,31 @@ pub fn run(args: Args) -> Result<()> {
         world.step(&EgoCommand::default());
     }
     let entry = world.step_count();
-    let mut cam = Camera::new(cfg.ego.decision_every);
-    cam.reset(&world)?;
+    // The agent's own observer: a frame kept at every decision, stacked as the network sees.
+    let mut observer = Observer::new(None, true);
+    let p = perceive(&world).context("the ego is not on the road at its entry")?;
+    observer.observe(&world, &p)?;
     let (mut kept, mut written) = (0usize, 0usize);
     let mut approach = Vec::new();
     loop {
+        let cam = observer.camera().context("the observer renders")?;
         if kept % args.every == 0 {
-            write_frames(&args.out, kept, &cam)?;
+            write_frames(&args.out, kept, &observer)?;
             written += 1;
         }
-        if let Some(s) = snapshot(&world, &cfg, &cam, entry) {
+        if let Some(s) = snapshot(&world, &cfg, cam, entry) {
             approach.push(s);
         }
         // Step until the next kept frame, or the end of the run.
         loop {
             if world.ego_run().is_none_or(|r| r.done()) || world.ego_vehicle().is_none() {
-                return finish(&args, &approach, kept, written, &cam);
+                return finish(&args, &approach, kept, written, &observer);
             }
-            let cmd = policy.act(&world);
+            let cmd = policy.act(&world)?;
             world.step(&cmd);
-            if world.ego_vehicle().is_some() && cam.step(&world)? {
+            if let Some(p) = perceive(&world)
+                && observer.observe(&world, &p)?.is_some()
+            {
                 break;
             }
         }
@@ -119,7 +127,7 @@ fn finish(
     approach: &[Snapshot],
     kept: usize,
     written: usize,
-    cam: &Camera,
+    observer: &Observer,
 ) -> Result<()> {
     ensure!(
         !approach.is_empty(),
@@ -149,7 +157,7 @@ fn finish(
     println!(
         "{kept_all} frames kept ({rendered} rendered), {written} written to {out}, contact sheet {sheet} ({n} of {approach} approach frames)",
         kept_all = kept + 1,
-        rendered = cam.rendered(),
+        rendered = observer.camera().map_or(0, Camera::rendered),
         out = args.out.display(),
         sheet = sheet_path.display(),
         approach = approach.len(),
@@ -168,7 +176,12 @@ fn interleave(input: &Input) -> Vec<u8> {
     rgb
 }
 
-fn write_frames(dir: &Path, k: usize, cam: &Camera) -> Result<()> {
+fn write_frames(dir: &Path, k: usize, observer: &Observer) -> Result<()> {
+    let cam = observer.camera().context("the observer renders")?;
+    let stack = observer
+        .obs()
+        .and_then(|o| o.image.as_deref())
+        .context("no camera stack yet")?;
     let frame = cam.frame().as_flattened();
     let (w, h) = (WIDTH as u32, HEIGHT as u32);
     write_atomic(
@@ -182,8 +195,7 @@ fn write_frames(dir: &Path, k: usize, cam: &Camera) -> Result<()> {
     )?;
     // The stack side by side, oldest on the left.
     let one = 3 * INPUT_PLANE;
-    let frames: Vec<Vec<u8>> = cam
-        .tensor()
+    let frames: Vec<Vec<u8>> = stack
         .chunks_exact(one)
         .map(|f| {
             let mut input = [0u8; 3 * INPUT_PLANE];
@@ -192,7 +204,7 @@ fn write_frames(dir: &Path, k: usize, cam: &Camera) -> Result<()> {
         })
         .collect();
     let row = 3 * INPUT_SIZE;
-    let mut strip = Vec::with_capacity(N_STACK * one);
+    let mut strip = Vec::with_capacity(STACK * one);
     for y in 0..INPUT_SIZE {
         for f in &frames {
             strip.extend_from_slice(&f[y * row..(y + 1) * row]);
@@ -200,6 +212,6 @@ fn write_frames(dir: &Path, k: usize, cam: &Camera) -> Result<()> {
     }
     write_atomic(
         &dir.join(format!("stack_{k:05}.png")),
-        &png_rgb(side * N_STACK as u32, side, &strip)?,
+        &png_rgb(side * STACK as u32, side, &strip)?,
     )
 }

@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
+use ecodrive_core::ego::sensors::ObsScaling;
 use ecodrive_core::network::Manifest;
 use ecodrive_core::network::weights::tensors_to_safetensors;
 
@@ -55,6 +56,7 @@ fn write(part: &PolicyPart, out: &Path) -> Result<()> {
         ..Manifest::new(
             part.cfg.preset.name(),
             part.cfg.net.clone(),
+            &ObsScaling::for_world(&part.cfg.env().world),
             part.step,
             part.seed,
             &commit(),

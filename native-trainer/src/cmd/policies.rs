@@ -6,7 +6,7 @@ use std::sync::OnceLock;
 use anyhow::{Context, Result};
 use candle_core::Device;
 use ecodrive_core::baselines::{GraphPolicy, IdmPolicy};
-use ecodrive_core::network::{NetworkAgent, NetworkSource, Weights};
+use ecodrive_core::network::Weights;
 use ecodrive_core::{Policy, WorldConfig};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -57,8 +57,10 @@ fn load_hrl_weights(path: &Path) -> Result<()> {
     let json = String::from_utf8(read(&manifest)?).context("manifest.json is not UTF-8")?;
     let loaded = Weights::from_bytes(&json, &read(&weights)?, &Device::Cpu)
         .with_context(|| format!("loading {}", weights.display()))?;
-    HRL_WEIGHTS.set(loaded).ok();
-    Ok(())
+    // A command loads one network; a second load would leave the first in use, silently.
+    HRL_WEIGHTS
+        .set(loaded)
+        .map_err(|_| anyhow::anyhow!("the hrl network is already loaded in this process"))
 }
 
 /// Loads `--weights` when the policies include `hrl`; refuses weights nobody would use and
@@ -81,8 +83,7 @@ pub fn make_policy(name: PolicyName, cfg: &WorldConfig) -> Result<Box<dyn Policy
             let w = HRL_WEIGHTS
                 .get()
                 .context("the hrl policy needs trained weights: pass --weights FILE")?;
-            let source = NetworkSource::new(w.net.clone(), Device::Cpu);
-            Box::new(NetworkAgent::new(source, cfg.ego.decision_every))
+            Box::new(w.agent(cfg)?)
         }
     })
 }

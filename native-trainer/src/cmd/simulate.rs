@@ -73,7 +73,7 @@ pub fn trajectory(
     let mut digest = Digest::default();
     let lane_width = cfg.road.lane_width;
     while (world.step_count() as f64) < steps && world.ego_run().is_none_or(|r| !r.done()) {
-        step_with(&mut world, policy.as_mut());
+        step_with(&mut world, policy.as_mut())?;
         digest.world_rows(&world);
         let phase = world.last_phase();
         let t = world.time();

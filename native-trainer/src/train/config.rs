@@ -1,7 +1,7 @@
 //! Training hyperparameters by preset. `paper` is the paper's table (SPEC.md); the others
 //! change sizes and counts, never the pipeline.
 
-use ecodrive_core::agent::RewardWeights;
+use ecodrive_core::agent::{EnvConfig, RewardWeights};
 use ecodrive_core::network::{NetConfig, Preset};
 use serde::{Deserialize, Serialize};
 
@@ -36,6 +36,16 @@ pub struct TrainConfig {
 }
 
 impl TrainConfig {
+    /// The training environment: the default world, this run's reward, the camera when
+    /// the network reads it.
+    pub fn env(&self) -> EnvConfig {
+        EnvConfig {
+            weights: self.reward,
+            camera: self.net.conv.is_some(),
+            ..EnvConfig::default()
+        }
+    }
+
     pub fn preset(preset: Preset) -> Self {
         let net = preset.net();
         let learn = |lr| LearnConfig {

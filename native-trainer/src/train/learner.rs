@@ -6,16 +6,14 @@ use std::collections::HashMap;
 use anyhow::{Context, Result, bail};
 use candle_core::{D, Device, Tensor, Var};
 use candle_nn::VarMap;
-use ecodrive_core::agent::STACK;
+use ecodrive_core::agent::{Obs, STACK};
 use ecodrive_core::ego::sensors::OBS_LEN;
 use ecodrive_core::network::config::{IMAGE_CHANNELS, IMAGE_SIDE};
 use ecodrive_core::network::{NetConfig, QNetwork};
 
 use super::adam::{Adam, AdamParams};
-pub use ecodrive_core::network::agent::argmax;
-
-/// Floats in one camera stack (12x80x80).
-pub const IMAGE_LEN: usize = IMAGE_CHANNELS * IMAGE_SIDE * IMAGE_SIDE;
+/// Values in one camera stack (12x80x80).
+pub use ecodrive_core::agent::obs::IMAGE_LEN;
 
 /// The learner's hyperparameters.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -117,16 +115,16 @@ impl Learner {
     }
 
     /// Q-values of the online network for `n` states.
+    #[cfg(test)]
     pub fn q_values(&self, images: &[f32], vectors: &[f32], n: usize) -> Result<Vec<Vec<f32>>> {
         let (img, v) = self.inputs(images, vectors, n)?;
         Ok(self.online.forward(img.as_ref(), &v)?.detach().to_vec2()?)
     }
 
-    /// The greedy action for one state.
-    pub fn greedy(&self, image: &[f32], vector: &[f32]) -> Result<usize> {
-        let q = self.q_values(image, vector, 1)?;
-        let row = q.first().context("empty Q output")?;
-        Ok(argmax(row))
+    /// The online network's greedy action for one observation (the evaluation's own
+    /// [`QNetwork::greedy`]).
+    pub fn greedy(&self, obs: &Obs) -> Result<usize> {
+        Ok(self.online.greedy(obs, &self.device)?.index())
     }
 
     /// The TD targets r + gamma (1 - done) Q_target(s', a*), a* by the online net (Double

@@ -11,6 +11,7 @@ use anyhow::{Context, bail};
 use ecodrive_core::agent::STACK;
 use ecodrive_core::camera::Input;
 use ecodrive_core::ego::sensors::OBS_LEN;
+use ecodrive_core::network::agent::pixel_to_unit;
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
@@ -185,7 +186,7 @@ impl Replay {
                 .get(id)
                 .with_context(|| format!("replay frame {id} is gone"))?;
             for (o, &p) in out[k * FRAME_LEN..(k + 1) * FRAME_LEN].iter_mut().zip(f) {
-                *o = f32::from(p) * (1.0 / 255.0);
+                *o = pixel_to_unit(p);
             }
         }
         Ok(())

@@ -1,21 +1,17 @@
-//! The training loop: the environment with its camera, epsilon-greedy actions, the replay
-//! memory and the learner, one decision at a time.
+//! The training loop: the environment (with the camera when the network reads it),
+//! epsilon-greedy actions, the replay memory and the learner, one decision at a time.
 
 use anyhow::{Context, Result, bail};
 use candle_core::Device;
-use ecodrive_core::agent::{ACTION_COUNT, Env, EnvConfig, STACK};
-use ecodrive_core::camera::Camera;
-use ecodrive_core::ego::sensors::{OBS_LEN, OBS_OFFSETS, OBS_SCALES};
+use ecodrive_core::agent::{ACTION_COUNT, Env, Obs, STACK};
+use ecodrive_core::ego::sensors::OBS_LEN;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::config::TrainConfig;
 use super::learner::{Batch, IMAGE_LEN, Learner};
-use super::replay::{Replay, Sequence, Transition};
-
-/// Index of the speed in the observation vector.
-const V_INDEX: usize = 10;
+use super::replay::{Replay, Transition};
 
 /// The traffic seed of training episode `episode` of a run seeded `seed`: far from the
 /// evaluation's small seeds, so training never sees the test traffic.
@@ -58,7 +54,6 @@ pub struct Trainer {
     pub cfg: TrainConfig,
     pub seed: u64,
     pub(super) env: Env,
-    pub(super) camera: Option<Camera>,
     pub(super) learner: Learner,
     pub(super) replay: Replay,
     pub(super) explore: ChaCha8Rng,
@@ -66,7 +61,8 @@ pub struct Trainer {
     pub step: u64,
     pub episodes: u64,
     pub(super) ep: Episode,
-    pub(super) vectors: Sequence,
+    /// The observation of the pending decision.
+    pub(super) obs: Obs,
     pub journeys: Vec<Journey>,
     pub last_loss: Option<f32>,
 }
@@ -82,12 +78,7 @@ impl Trainer {
 
     /// Everything but the episode (shared with resume).
     pub(super) fn parts(cfg: TrainConfig, seed: u64, learner: Learner) -> Result<Self> {
-        let env = Env::new(EnvConfig {
-            weights: cfg.reward,
-            ..EnvConfig::default()
-        })?;
-        let every = env.config().world.ego.decision_every;
-        let camera = cfg.net.conv.is_some().then(|| Camera::new(every));
+        let env = Env::new(cfg.env())?;
         let stream = |s| {
             let mut r = ChaCha8Rng::seed_from_u64(seed);
             r.set_stream(s);
@@ -98,7 +89,6 @@ impl Trainer {
             cfg,
             seed,
             env,
-            camera,
             learner,
             explore: stream(2),
             sampler: stream(3),
@@ -112,7 +102,10 @@ impl Trainer {
                 gp: 0.0,
                 v_sum: 0.0,
             },
-            vectors: [[0.0; OBS_LEN]; STACK],
+            obs: Obs {
+                vectors: [[0.0; OBS_LEN]; STACK],
+                image: None,
+            },
             journeys: Vec::new(),
             last_loss: None,
         })
@@ -133,13 +126,11 @@ impl Trainer {
 
     fn start_episode(&mut self) -> Result<()> {
         let seed = episode_seed(self.seed, self.episodes);
-        let obs = self.env.reset(seed, None)?;
-        self.vectors = obs.vectors;
-        let mut frames = [0; STACK];
-        if let (Some(cam), Some(world)) = (self.camera.as_mut(), self.env.world()) {
-            cam.reset(world)?;
-            frames = [self.replay.push_frame(cam.input()); STACK];
-        }
+        self.obs = self.env.reset(seed, None)?;
+        let frames = match self.env.camera() {
+            Some(cam) => [self.replay.push_frame(cam.input()); STACK],
+            None => [0; STACK],
+        };
         self.ep = Episode {
             seed,
             actions: Vec::new(),
@@ -151,38 +142,20 @@ impl Trainer {
         Ok(())
     }
 
-    /// Re-runs the current episode's recorded actions (resume): the environment and the
+    /// Re-runs the current episode's recorded actions (resume): the environment and its
     /// camera end exactly where they were; no frames are stored again.
     pub(super) fn replay_episode(&mut self) -> Result<()> {
-        let obs = self.env.reset(self.ep.seed, None)?;
-        self.vectors = obs.vectors;
-        if let (Some(cam), Some(world)) = (self.camera.as_mut(), self.env.world()) {
-            cam.reset(world)?;
-        }
+        self.obs = self.env.reset(self.ep.seed, None)?;
         for &a in &self.ep.actions {
-            let s = self.env.step(usize::from(a))?;
-            self.vectors = s.obs.vectors;
-            if let (Some(cam), Some(world)) = (self.camera.as_mut(), self.env.world()) {
-                cam.keep(world)?;
-            }
+            self.obs = self.env.step(usize::from(a))?.obs;
         }
-        if let Some(cam) = &self.camera {
+        if let Some(image) = &self.obs.image {
             let stored = self.replay.stack_bytes(&self.ep.frames);
-            if stored.as_deref() != Some(cam.tensor()) {
+            if stored.as_deref() != Some(&image[..]) {
                 bail!("the checkpoint's camera frames do not match the re-simulated episode");
             }
         }
         Ok(())
-    }
-
-    /// The current state's camera stack as f32 (empty without a camera).
-    fn image(&self) -> Result<Vec<f32>> {
-        if self.camera.is_none() {
-            return Ok(Vec::new());
-        }
-        let mut img = vec![0.0; IMAGE_LEN];
-        self.replay.stack_into(&self.ep.frames, &mut img)?;
-        Ok(img)
     }
 
     fn choose(&mut self) -> Result<usize> {
@@ -190,8 +163,7 @@ impl Trainer {
         if self.explore.random::<f64>() < eps {
             return Ok(self.explore.random_range(0..ACTION_COUNT));
         }
-        let flat: Vec<f32> = self.vectors.iter().flatten().copied().collect();
-        self.learner.greedy(&self.image()?, &flat)
+        self.learner.greedy(&self.obs)
     }
 
     /// One decision: act, store, maybe learn. Returns the journey when an episode ended.
@@ -199,20 +171,21 @@ impl Trainer {
         let action = self.choose()?;
         let s = self.env.step(action)?;
         let before = self.ep.frames;
-        if let (Some(cam), Some(world)) = (self.camera.as_mut(), self.env.world()) {
-            // After the exit the ego is off the road and there is no frame: the next state
-            // is terminal and its stack is never read.
-            if cam.keep(world).is_ok() {
-                let id = self.replay.push_frame(cam.input());
-                self.ep.frames.rotate_left(1);
-                self.ep.frames[STACK - 1] = id;
-            }
+        // After the exit the ego is off the road and no frame was kept: the next state is
+        // terminal and its stack is never read.
+        let on_road = self.env.world().is_some_and(|w| w.ego_vehicle().is_some());
+        if let Some(cam) = self.env.camera()
+            && on_road
+        {
+            let id = self.replay.push_frame(cam.input());
+            self.ep.frames.rotate_left(1);
+            self.ep.frames[STACK - 1] = id;
         }
         self.replay.push(
             Transition {
                 frames: before,
                 next_frames: self.ep.frames,
-                vectors: self.vectors,
+                vectors: self.obs.vectors,
                 next_vectors: s.obs.vectors,
                 action: action as u8,
                 reward: s.reward as f32,
@@ -220,18 +193,18 @@ impl Trainer {
             },
             self.ep.frames[0],
         );
-        self.vectors = s.obs.vectors;
         self.ep.actions.push(action as u8);
         self.ep.ret += s.reward;
         self.ep.gp += s.info.terms.gp;
-        self.ep.v_sum +=
-            f64::from(s.obs.latest()[V_INDEX] * OBS_SCALES[V_INDEX] - OBS_OFFSETS[V_INDEX]);
+        self.ep.v_sum += s.info.speed;
         self.step += 1;
         self.learn()?;
-        if !(s.terminated || s.truncated) {
+        let done = s.terminated || s.truncated;
+        let m = s.info.metrics;
+        self.obs = s.obs;
+        if !done {
             return Ok(None);
         }
-        let m = s.info.metrics;
         let n = self.ep.actions.len().max(1) as f64;
         let journey = Journey {
             episode: self.episodes,
@@ -279,7 +252,7 @@ impl Trainer {
     /// The learner's batch for these replay slots.
     pub fn batch(&self, slots: &[usize], weights: Vec<f32>) -> Result<Batch> {
         let n = slots.len();
-        let camera = self.camera.is_some();
+        let camera = self.env.camera().is_some();
         let img = if camera { n * IMAGE_LEN } else { 0 };
         let mut b = Batch {
             images: vec![0.0; img],

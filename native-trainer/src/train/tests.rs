@@ -27,7 +27,7 @@ fn stored_stacks_equal_the_ones_the_camera_produced() {
     let mut t = Trainer::new(smoke(400), 5, &Device::Cpu).unwrap();
     let mut seen = Vec::new();
     for _ in 0..60 {
-        let cam = t.camera.as_ref().unwrap().tensor().to_vec();
+        let cam = t.obs.image.as_deref().unwrap().to_vec();
         t.step_once().unwrap();
         seen.push(cam);
     }
@@ -137,23 +137,16 @@ fn a_checkpoint_round_trips_and_resume_ends_where_an_uninterrupted_run_does() {
 /// Mean LSTR reward per decision of the trained network's greedy actions on a fixed
 /// scenario and traffic seed.
 fn greedy_return(t: &Trainer, scenario: ecodrive_core::Scenario, seed: u64) -> f64 {
-    use ecodrive_core::agent::{Env, EnvConfig};
-    use ecodrive_core::camera::Camera;
-    let mut env = Env::new(EnvConfig::default()).unwrap();
+    use ecodrive_core::agent::Env;
+    let mut env = Env::new(t.cfg.env()).unwrap();
     let mut obs = env.reset(seed, Some(scenario)).unwrap();
-    let mut cam = Camera::new(env.config().world.ego.decision_every);
-    cam.reset(env.world().unwrap()).unwrap();
     let (mut ret, mut n) = (0.0, 0.0);
     loop {
-        let flat: Vec<f32> = obs.vectors.iter().flatten().copied().collect();
-        let img = ecodrive_core::network::agent::stack_to_f32(cam.tensor());
-        let a = t.learner().greedy(&img, &flat).unwrap();
-        let s = env.step(a).unwrap();
+        let s = env.step(t.learner().greedy(&obs).unwrap()).unwrap();
         (ret, n) = (ret + s.reward, n + 1.0);
         if s.terminated || s.truncated {
             return ret / n;
         }
-        cam.keep(env.world().unwrap()).unwrap();
         obs = s.obs;
     }
 }
@@ -166,7 +159,7 @@ fn random_return(scenario: ecodrive_core::Scenario, seed: u64) -> f64 {
     let mut src = RandomActions::new(seed);
     let (mut ret, mut n) = (0.0, 0.0);
     loop {
-        let s = env.step(src.pick(&obs).index()).unwrap();
+        let s = env.step(src.pick(&obs).unwrap().index()).unwrap();
         (ret, n) = (ret + s.reward, n + 1.0);
         if s.terminated || s.truncated {
             return ret / n;
@@ -181,7 +174,8 @@ fn random_return(scenario: ecodrive_core::Scenario, seed: u64) -> f64 {
 /// not progress).
 #[test]
 fn a_smoke_run_trains_exports_and_drives_safely() {
-    use ecodrive_core::network::{Manifest, NetworkAgent, NetworkSource, Weights};
+    use ecodrive_core::ego::sensors::ObsScaling;
+    use ecodrive_core::network::{Manifest, Weights};
     use ecodrive_core::{Scenario, World, WorldConfig};
     let mut t = Trainer::new(smoke(2_500), 4, &Device::Cpu).unwrap();
     while !t.done() {
@@ -191,9 +185,10 @@ fn a_smoke_run_trains_exports_and_drives_safely() {
     assert!(t.last_loss.is_some_and(f32::is_finite));
     let map = t.learner.online_map().unwrap();
     let bytes = ecodrive_core::network::weights::tensors_to_safetensors(&map).unwrap();
-    let manifest = Manifest::new("smoke", t.cfg.net.clone(), t.step, 4, "test");
-    let w = Weights::from_bytes(&manifest.to_json().unwrap(), &bytes, &Device::Cpu).unwrap();
     let cfg = WorldConfig::default();
+    let scaling = ObsScaling::for_world(&cfg);
+    let manifest = Manifest::new("smoke", t.cfg.net.clone(), &scaling, t.step, 4, "test");
+    let w = Weights::from_bytes(&manifest.to_json().unwrap(), &bytes, &Device::Cpu).unwrap();
     let scenario: Scenario = "C30S20".parse().unwrap();
     let mut world = World::new(
         &cfg,
@@ -201,11 +196,11 @@ fn a_smoke_run_trains_exports_and_drives_safely() {
         &mut crate::cmd::policies::seeded(3),
     )
     .unwrap();
-    let mut agent = NetworkAgent::new(NetworkSource::new(w.net, Device::Cpu), 4);
-    ecodrive_core::policy::run_episode(&mut world, &mut agent, |_| {});
+    let mut agent = w.agent(&cfg).unwrap();
+    ecodrive_core::policy::run_episode(&mut world, &mut agent, |_| {}).unwrap();
     let m = world.ego_run().unwrap().metrics();
     assert_eq!((m.collisions, m.red_light_violations), (0, 0));
-    assert_eq!(agent.agent().source().failures, 0);
+    assert!(agent.decisions() > 0);
 }
 
 /// A short `cpu`-preset run beats uniformly random actions on a fixed scenario, in mean

@@ -139,7 +139,7 @@ fn the_agent_as_a_policy_drives_exactly_as_the_environment() {
     )
     .unwrap();
     let mut agent = HybridAgent::new(RandomActions::new(11));
-    run_episode(&mut world, &mut agent, |_| {});
+    run_episode(&mut world, &mut agent, |_| {}).unwrap();
     assert_eq!(world.ego_run().unwrap().metrics(), from_env);
     let env_events: Vec<Event> = events(&steps).copied().collect();
     assert_eq!(agent.events(), &env_events[..]);
@@ -147,7 +147,8 @@ fn the_agent_as_a_policy_drives_exactly_as_the_environment() {
 
 #[test]
 fn camera_observations_are_the_kept_frames_stacked() {
-    use crate::camera::{Camera, TENSOR_LEN};
+    use crate::agent::obs::{IMAGE_LEN, ImageStack};
+    use crate::camera::Camera;
     let cfg = EnvConfig {
         camera: true,
         ..EnvConfig::default()
@@ -158,18 +159,18 @@ fn camera_observations_are_the_kept_frames_stacked() {
         .image
         .as_deref()
         .expect("camera on: an image in every observation");
-    assert_eq!(image.len(), TENSOR_LEN);
+    assert_eq!(image.len(), IMAGE_LEN);
     // The episode's first frame fills the stack.
-    let frame = TENSOR_LEN / 4;
+    let frame = IMAGE_LEN / 4;
     assert!((1..4).all(|k| image[k * frame..(k + 1) * frame] == image[..frame]));
     // A camera driven beside the env on the same world keeps the same frames.
-    let mut beside = Camera::new(env.config().world.ego.decision_every);
-    beside.reset(env.world().unwrap()).unwrap();
+    let (mut beside, mut stack) = (Camera::new(), ImageStack::default());
+    stack.reset(beside.capture(env.world().unwrap()).unwrap());
     for _ in 0..30 {
         let step = env.step(Action::KEEP.index()).unwrap();
-        beside.keep(env.world().unwrap()).unwrap();
+        stack.push(beside.capture(env.world().unwrap()).unwrap());
         let image = step.obs.image.as_deref().unwrap();
-        assert_eq!(image, beside.tensor());
+        assert_eq!(image, stack.tensor());
         assert_eq!(
             &image[3 * frame..],
             env.camera().unwrap().input().as_slice()

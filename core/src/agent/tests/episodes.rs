@@ -76,7 +76,7 @@ fn rules_sweep_over_the_grid() {
                     _ => {
                         let mut r = RandomActions::new(seed + 100 * k as u64);
                         let kinds = if k == 3 { 3 } else { 4 };
-                        let weave = move |o: &Obs| match r.pick(o).index() % kinds {
+                        let weave = move |o: &Obs| match r.pick(o).unwrap().index() % kinds {
                             0 => Action::LEFT,
                             1 => Action::RIGHT,
                             3 => Action::FULL_BRAKE,

@@ -45,7 +45,7 @@ pub(super) fn episode(
     let mut obs = env.reset(seed, s).unwrap();
     let mut steps = Vec::new();
     loop {
-        let a = source.pick(&obs);
+        let a = source.pick(&obs).unwrap();
         let step = env.step(a.index()).unwrap();
         obs = step.obs.clone();
         let done = step.terminated || step.truncated;

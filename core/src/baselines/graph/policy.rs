@@ -183,11 +183,11 @@ impl Policy for GraphPolicy {
         "graph"
     }
 
-    fn act(&mut self, world: &World) -> EgoCommand {
+    fn act(&mut self, world: &World) -> Result<EgoCommand> {
         let follower = &mut self.follower;
-        self.rules.command(world, |p, idm, commit| {
+        Ok(self.rules.command(world, |p, idm, commit| {
             follower.accel(world, p, idm, commit)
-        })
+        }))
     }
 }
 

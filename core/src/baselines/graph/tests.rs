@@ -44,7 +44,8 @@ fn drive(cfg: &WorldConfig, s: Scenario, seed: u64, policy: &mut dyn Policy) -> 
             states.push((e.x, e.v, phase));
         }
         phase = w.spat().phase;
-    });
+    })
+    .unwrap();
     Trace {
         metrics: world.ego_run().unwrap().metrics(),
         states,

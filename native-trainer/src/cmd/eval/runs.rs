@@ -3,7 +3,7 @@
 
 use std::fmt::Write as _;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use ecodrive_core::policy::run_episode;
 use ecodrive_core::world::{DT, Phase, RunMetrics, World};
 use ecodrive_core::{Scenario, WorldConfig};
@@ -38,7 +38,8 @@ fn episode(
 ) -> Result<(RunRecord, World)> {
     let mut world = World::new(cfg, Some(job.scenario.entry()), &mut seeded(job.seed))?;
     let mut policy = make_policy(job.policy, cfg)?;
-    run_episode(&mut world, policy.as_mut(), observe);
+    run_episode(&mut world, policy.as_mut(), observe)
+        .with_context(|| format!("{} seed {}", job.scenario, job.seed))?;
     let run = world.ego_run().ok_or_else(|| {
         anyhow::anyhow!(
             "{} seed {}: the ego never entered the road",
