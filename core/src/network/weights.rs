@@ -129,6 +129,17 @@ impl Weights {
         let manifest = Manifest::from_json(manifest_json)?;
         let tensors = candle_core::safetensors::load_buffer(safetensors, device)
             .map_err(|e| Error::Weights(format!("safetensors: {e}")))?;
+        for (name, t) in &tensors {
+            let finite = t
+                .flatten_all()
+                .and_then(|t| t.to_vec1::<f32>())
+                .map_err(|e| Error::Weights(format!("{name}: {e}")))?
+                .iter()
+                .all(|x| x.is_finite());
+            if !finite {
+                return Err(Error::Weights(format!("{name} holds a non-finite value")));
+            }
+        }
         let vb = VarBuilder::from_tensors(tensors, DType::F32, device);
         let net = QNetwork::new(&manifest.net, vb)
             .map_err(|e| Error::Weights(format!("weights do not fit the manifest: {e}")))?;
@@ -233,5 +244,61 @@ mod tests {
             err.contains("another world") && err.contains("d_r"),
             "{err}"
         );
+    }
+
+    /// Truncated or bit-flipped weights and manifests are errors (or, where a flip only
+    /// changes a value, finite weights), never a panic.
+    #[test]
+    fn corrupt_weights_and_manifests_are_errors_not_panics() {
+        use rand::{RngExt, SeedableRng};
+        let dev = Device::Cpu;
+        let cfg = Preset::Smoke.net();
+        let (_, map) = QNetwork::init(&cfg, 5, &dev).unwrap();
+        let bytes = to_safetensors(&map).unwrap();
+        let json = Manifest::new("smoke", cfg, &scaling(), 0, 5, "x")
+            .to_json()
+            .unwrap();
+        Weights::from_bytes(&json, &bytes, &dev).unwrap();
+        for cut in (0..bytes.len()).step_by(97) {
+            assert!(
+                Weights::from_bytes(&json, &bytes[..cut], &dev).is_err(),
+                "{cut}"
+            );
+        }
+        for cut in 0..json.len() {
+            assert!(
+                Weights::from_bytes(&json[..cut], &bytes, &dev).is_err(),
+                "{cut}"
+            );
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        for _ in 0..300 {
+            let mut flipped = bytes.clone();
+            let at = rng.random_range(0..flipped.len());
+            flipped[at] ^= 1 << rng.random_range(0..8);
+            if let Ok(w) = Weights::from_bytes(&json, &flipped, &dev) {
+                assert_eq!(w.manifest.net, Preset::Smoke.net());
+            }
+            let mut text = json.clone().into_bytes();
+            let at = rng.random_range(0..text.len());
+            text[at] ^= 1 << rng.random_range(0..7);
+            if let Ok(text) = String::from_utf8(text) {
+                let _ = Weights::from_bytes(&text, &bytes, &dev);
+            }
+        }
+        // A weight made infinite is refused with its name.
+        let mut t: HashMap<String, Tensor> = map
+            .data()
+            .lock()
+            .unwrap()
+            .iter()
+            .map(|(k, v)| (k.clone(), v.as_tensor().clone()))
+            .collect();
+        let name = "value.head.bias".to_string();
+        t.insert(name.clone(), Tensor::new(&[f32::INFINITY], &dev).unwrap());
+        let err = Weights::from_bytes(&json, &tensors_to_safetensors(&t).unwrap(), &dev)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(&name) && err.contains("non-finite"), "{err}");
     }
 }

@@ -35,6 +35,12 @@ impl<'a> Reader<'a> {
     pub fn new(data: &'a [u8]) -> Self {
         Self { data, pos: 0 }
     }
+    /// Bytes not read yet: a bound on what a length read from the file can describe, so a
+    /// corrupt length is an error and never a huge allocation.
+    pub fn remaining(&self) -> usize {
+        self.data.len() - self.pos
+    }
+
     pub fn bytes(&mut self, n: usize) -> Result<&'a [u8]> {
         if self.data.len() - self.pos < n {
             bail!("checkpoint is truncated at byte {}", self.pos);

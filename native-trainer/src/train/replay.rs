@@ -237,7 +237,7 @@ impl Replay {
         if n > capacity || next >= capacity.max(1) {
             bail!("replay: {n} items / slot {next} in a memory of {capacity}");
         }
-        let mut items = Vec::with_capacity(n);
+        let mut items = Vec::with_capacity(n.min(r.remaining()));
         for _ in 0..n {
             let mut ids = [0u64; 2 * STACK];
             for id in &mut ids {
@@ -260,7 +260,7 @@ impl Replay {
         let leaves: Vec<f64> = (0..capacity).map(|_| r.f64()).collect::<Result<_, _>>()?;
         let base = r.u64()?;
         let count = r.usize()?;
-        let mut frames = VecDeque::with_capacity(count);
+        let mut frames = VecDeque::with_capacity(count.min(r.remaining() / FRAME_LEN));
         for _ in 0..count {
             frames.push_back(r.bytes(FRAME_LEN)?.into());
         }

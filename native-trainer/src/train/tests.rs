@@ -134,6 +134,40 @@ fn a_checkpoint_round_trips_and_resume_ends_where_an_uninterrupted_run_does() {
     assert!(checkpoint::from_bytes(&bytes[..bytes.len() / 2], &dev).is_err());
 }
 
+/// Truncated and bit-flipped checkpoints are errors (or, where a flip only changes a
+/// value, a trainer), never a panic or an allocation sized by a corrupt length.
+#[test]
+fn corrupt_checkpoints_are_errors_not_panics() {
+    use rand::{RngExt, SeedableRng};
+    let dev = Device::Cpu;
+    let mut t = Trainer::new(smoke(60), 2, &dev).unwrap();
+    while !t.done() {
+        t.step_once().unwrap();
+    }
+    let bytes = checkpoint::to_bytes(&t).unwrap();
+    for k in 1..40 {
+        let cut = bytes.len() * k / 40;
+        assert!(
+            checkpoint::from_bytes(&bytes[..cut], &dev).is_err(),
+            "{cut}"
+        );
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+    for _ in 0..150 {
+        let mut flipped = bytes.clone();
+        // Half the flips in the header (state and tensors), where lengths and names live.
+        let end = if rng.random::<bool>() {
+            4096
+        } else {
+            flipped.len()
+        };
+        let at = rng.random_range(0..end.min(flipped.len()));
+        flipped[at] ^= 1 << rng.random_range(0..8);
+        let _ = checkpoint::from_bytes(&flipped, &dev);
+        let _ = checkpoint::read_policy(&flipped);
+    }
+}
+
 /// Mean LSTR reward per decision of the trained network's greedy actions on a fixed
 /// scenario and traffic seed.
 fn greedy_return(t: &Trainer, scenario: ecodrive_core::Scenario, seed: u64) -> f64 {
