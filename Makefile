@@ -4,7 +4,10 @@ SHELL := /bin/bash
 .SHELLFLAGS := -eu -o pipefail -c
 
 CARGO ?= cargo
-WASM_BINDGEN_VERSION := $(shell awk '/^name = "wasm-bindgen"$$/{getline; gsub(/[^0-9.]/,""); print; exit}' Cargo.lock)
+# `cargo install` puts tools in ~/.cargo/bin: find them even where that is not on PATH yet.
+export PATH := $(PATH):$(or $(CARGO_HOME),$(HOME)/.cargo)/bin
+# Each target installs (idempotently) only the tools it needs: see scripts/deps.sh.
+DEPS := scripts/deps.sh
 EXPERIMENT_OUT ?= runs/experiment
 # The shipped policy's reward: the paper's weights but energy 0.35 (docs/training.md says
 # why); `make experiment EXPERIMENT_REWARD=` trains with the paper's weights.
@@ -12,54 +15,53 @@ EXPERIMENT_REWARD ?= energy=0.35
 
 .PHONY: test deps check native wasm browser page pkg demo experiment bench
 
-## Everything CI checks: installs what is missing, then lint, native tests, wasm build, browser tests.
-test: deps check native wasm browser page
+## Everything CI checks: lint, native tests, wasm build, browser tests; each step installs
+## what it is missing.
+test: check native wasm browser page
 
-## Installs (idempotently) the wasm target, wasm-bindgen-cli at the Cargo.lock version,
-## wasm-pack, and Debian's Chromium + ChromeDriver.
+## Every tool any target uses (the union of the steps below); `make test` needs no more.
 deps:
-	rustup target list --installed | grep -qx wasm32-unknown-unknown || rustup target add wasm32-unknown-unknown
-	if [[ "$$(wasm-bindgen --version 2>/dev/null)" != "wasm-bindgen $(WASM_BINDGEN_VERSION)" ]]; then
-	  # No --locked: its lock file pins a crate version the registry does not serve.
-	  $(CARGO) install wasm-bindgen-cli --version $(WASM_BINDGEN_VERSION) --force
-	fi
-	command -v wasm-pack >/dev/null || $(CARGO) install wasm-pack --locked
-	if ! command -v chromium >/dev/null || ! command -v chromedriver >/dev/null; then
-	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver
-	fi
+	$(DEPS) wasm32 wasm-bindgen wasm-pack chromium chromedriver playwright python3
 
 check:
+	$(DEPS) wasm32
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --workspace --all-targets -- -D warnings
 	$(CARGO) clippy -p ecodrive-core -p ecodrive-web --target wasm32-unknown-unknown -- -D warnings
 
+## Includes tests/tests/install.rs, which checks each target's install step below.
 native:
 	$(CARGO) test --workspace
 
 wasm:
+	$(DEPS) wasm32
 	$(CARGO) build -p ecodrive-core --target wasm32-unknown-unknown --release
 
 browser:
+	$(DEPS) wasm32 wasm-bindgen wasm-pack chromium chromedriver
 	cd web && wasm-pack test --headless --chrome --release
 
 ## The page's wasm package (release, simd128 from web/.cargo/config.toml) into www/pkg/.
 pkg:
+	@$(DEPS) wasm32 wasm-bindgen wasm-pack
+	echo "pkg: building the wasm package into www/pkg/ (release with LTO: about 6 minutes the first time, under a minute after)"
 	wasm-pack build --target web --release --out-dir ../www/pkg web
+	echo "pkg: www/pkg/ built"
 
 ## The page test: headless Chromium runs C30S20 on www/ (screenshots in target/page/).
 page: pkg
-	command -v npm >/dev/null || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq nodejs npm)
+	@$(DEPS) chromium playwright
 	cd tests/page
-	[[ -d node_modules/playwright-core ]] || npm ci --no-audit --no-fund
 	node --test page.test.mjs
 
 ## The browser demo: builds the package and serves www/ (with the shipped policy) on
-## http://127.0.0.1:$(DEMO_PORT)/.
+## http://127.0.0.1:$(DEMO_PORT)/; no browser is installed (you bring your own).
 DEMO_PORT ?= 8000
 demo: pkg
-	python3 -m http.server --bind 127.0.0.1 --directory www $(DEMO_PORT)
+	@$(DEPS) python3
+	exec python3 scripts/serve.py www $(DEMO_PORT)
 
-## The main job: the paper's experiment (see README).
+## The paper's experiment (see README). It needs nothing but cargo: no install step.
 experiment:
 	$(CARGO) build --release -p ecodrive-trainer
 	# Train the cpu preset (continues an interrupted run), then export its network.
