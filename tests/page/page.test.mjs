@@ -103,6 +103,10 @@ test('C30S20 at top speed ends with a results table of finite numbers, no consol
     // Every row but IDM's shows its improvement vs IDM.
     for (const r of rows.filter((r) => r[0] !== 'IDM')) assert.match(r[2], /^[+-]\d+\.\d%$/);
 
+    // The results say which run they are.
+    const what = await page.$eval('#results-what', (e) => e.textContent);
+    assert.match(what, /^C30S20 \(the egos enter at cycle second 30 at 20 km\/h\), traffic seed 7, 360 veh\/h per lane$/);
+
     const full = await page.evaluate(() => window.ecodrive.stats.decisionMs);
     console.log(`# page: HRL decisions over the whole C30S20 run: ${JSON.stringify(full)}`);
     await mkdir(shots, { recursive: true });
@@ -139,6 +143,50 @@ test('drive it yourself: the keyboard accelerates the fourth ego', async () => {
     const kmh = await page.$eval(`#live tbody tr:nth-child(${you + 1}) td:nth-child(2)`, (td) => Number(td.textContent));
     assert.ok(kmh > 25, `your speed after 2.5 s of throttle: ${kmh} km/h`);
     await page.screenshot({ path: join(shots, 'drive.png') });
+    assert.deepEqual(errors.filter((e) => !e.includes('/policy/')), []);
+  } finally {
+    await browser.close();
+    server.close();
+  }
+});
+
+test('the page names the seed and entry it runs, and refuses a seed or entry it cannot run', async () => {
+  const server = await serve();
+  const browser = await launch();
+  try {
+    const { page, errors } = await open(browser, `http://127.0.0.1:${server.address().port}/`);
+    const text = (sel) => page.$eval(sel, (e) => e.textContent);
+    const status = () => page.$eval('#status', (e) => ({ text: e.textContent, error: e.className === 'error' }));
+    const running = /^Running C30S20 \(the egos enter at cycle second 30 at 20 km\/h\), traffic seed 7, 360 veh\/h per lane\.$/;
+    assert.match(await text('#running'), running);
+    /** Types `value` into the field and commits it, as leaving the field does. */
+    const enter = async (sel, value) => {
+      await page.fill(sel, value);
+      await page.dispatchEvent(sel, 'change');
+    };
+
+    // Not a whole number in [0, 2^32 - 1]: refused with the reason, the previous run goes on.
+    for (const bad of ['-1', '1e30', '2.5', '4294967296', '']) {
+      await enter('#seed', bad);
+      const s = await status();
+      assert.ok(s.error, `seed "${bad}": ${s.text}`);
+      const reason = bad === '' ? 'the field is empty or not a number' : 'it must be a whole number in \\[0, 4294967295\\]';
+      assert.match(s.text, new RegExp(`^Cannot start: invalid traffic seed "${bad}": ${reason}$`));
+      assert.match(await text('#running'), running, `after seed "${bad}"`);
+    }
+    await enter('#seed', '4294967295');
+    assert.equal((await status()).error, false);
+    assert.match(await text('#running'), /^Running C30S20 .*, traffic seed 4294967295, /);
+
+    // An entry out of range gets the scenario parser's reason; an empty one is not run as 0.
+    await enter('#entry-c', '70');
+    assert.match((await status()).text, /^Cannot start: invalid scenario "C70S20": the cycle second must be in \[0, 64\)$/);
+    await enter('#entry-c', '');
+    assert.match((await status()).text, /^Cannot start: invalid entry C "": the field is empty or not a number$/);
+    await enter('#entry-c', '12.5');
+    assert.equal((await status()).error, false);
+    assert.equal(await page.$eval('#scenario', (e) => e.value), 'custom');
+    assert.match(await text('#running'), /^Running C12\.5S20 \(the egos enter at cycle second 12\.5 at 20 km\/h\), traffic seed 4294967295, /);
     assert.deepEqual(errors.filter((e) => !e.includes('/policy/')), []);
   } finally {
     await browser.close();

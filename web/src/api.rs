@@ -62,6 +62,17 @@ pub struct SessionOptions {
     pub drive: bool,
 }
 
+/// What a session runs (`Session.info()`).
+#[derive(Debug, PartialEq, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct SessionInfo {
+    pub scenario: String,
+    pub cycle_second: f64,
+    pub speed_kph: f64,
+    pub seed: u64,
+    pub demand: f64,
+}
+
 #[derive(Serialize)]
 #[serde(rename_all = "camelCase")]
 struct RunInfo {
@@ -240,6 +251,8 @@ pub struct Session {
     decisions: Option<Rc<Cell<DecisionStats>>>,
     renderer: Renderer,
     scene: Option<Scene>,
+    /// The worlds' background demand, veh/h per lane (every lane alike, `config_for`).
+    demand: f64,
 }
 
 impl Session {
@@ -272,11 +285,23 @@ impl Session {
             decisions,
             renderer: Renderer::new(),
             scene: None,
+            demand: cfg.traffic.demand.first().copied().unwrap_or(0.0),
         })
     }
 
     pub fn comparison(&self) -> &Comparison {
         &self.inner
+    }
+
+    pub fn run_info(&self) -> SessionInfo {
+        let scenario = self.inner.scenario();
+        SessionInfo {
+            scenario: scenario.to_string(),
+            cycle_second: scenario.cycle_second,
+            speed_kph: scenario.speed_kph,
+            seed: self.inner.seed(),
+            demand: self.demand,
+        }
     }
 
     fn run(&self, i: usize) -> Result<&Run, JsError> {
@@ -348,6 +373,13 @@ impl Session {
     #[wasm_bindgen(js_name = stepSeconds)]
     pub fn step_seconds() -> f64 {
         DT
+    }
+
+    /// What this session runs, as it was built (so the page shows what ran, not what was
+    /// typed): `{ scenario, cycleSecond, speedKph, seed, demand }`, demand in
+    /// veh/h per lane.
+    pub fn info(&self) -> Result<JsValue, JsError> {
+        to_js(&self.run_info())
     }
 
     /// `[{ label, policy, color }]` in the session's order.
@@ -550,6 +582,24 @@ mod tests {
         let mut o = options("C30S20");
         o.demand = Some(-5.0);
         assert!(Session::build(&o, None).is_err());
+    }
+
+    #[test]
+    fn info_names_what_the_session_runs() {
+        let mut o = options("C12.5S33");
+        o.seed = 4_294_967_295;
+        o.demand = Some(480.0);
+        let info = Session::build(&o, None).unwrap().run_info();
+        let want = SessionInfo {
+            scenario: "C12.5S33".into(),
+            cycle_second: 12.5,
+            speed_kph: 33.0,
+            seed: 4_294_967_295,
+            demand: 480.0,
+        };
+        assert_eq!(info, want);
+        let info = Session::build(&options("C30S20"), None).unwrap().run_info();
+        assert_eq!((info.seed, info.demand), (7, 360.0));
     }
 
     #[test]

@@ -61,7 +61,9 @@ function fillScenarios() {
   });
   for (const id of ['entry-c', 'entry-s']) {
     $(id).addEventListener('change', () => {
-      const name = `C${Number($('entry-c').value)}S${Number($('entry-s').value)}`;
+      // An empty field matches no grid scenario, so it goes to 'custom' and is refused there.
+      const typed = (f) => ($(f).value.trim() === '' ? '' : String(Number($(f).value)));
+      const name = `C${typed('entry-c')}S${typed('entry-s')}`;
       sel.value = [...sel.options].some((o) => o.value === name) ? name : 'custom';
       restart();
     });
@@ -77,9 +79,39 @@ function fillLegend() {
   $('legend').innerHTML = items.join('');
 }
 
+const SEED_MAX = 2 ** 32 - 1;
+
+/**
+ * The number typed in a number field, or an error naming what was typed: an empty field
+ * (or one the browser cannot read) is refused, not run as 0.
+ */
+function fieldNumber(id, what) {
+  const el = $(id);
+  const text = el.value.trim();
+  if (text === '' || el.validity.badInput) throw new Error(`invalid ${what} "${text}": the field is empty or not a number`);
+  return { text, n: Number(text) };
+}
+
 function scenarioName() {
   const v = $('scenario').value;
-  return v === 'custom' ? `C${Number($('entry-c').value)}S${Number($('entry-s').value)}` : v;
+  if (v !== 'custom') return v;
+  // The range of C and S is checked by the scenario parser (core), with its own message.
+  return `C${fieldNumber('entry-c', 'entry C').n}S${fieldNumber('entry-s', 'entry S').n}`;
+}
+
+/** The traffic seed as typed, refused unless a whole number the session takes (a u32). */
+function seedValue() {
+  const { text, n } = fieldNumber('seed', 'traffic seed');
+  if (!Number.isInteger(n) || n < 0 || n > SEED_MAX) {
+    throw new Error(`invalid traffic seed "${text}": it must be a whole number in [0, ${SEED_MAX}]`);
+  }
+  return n;
+}
+
+/** What the session actually runs, from the session itself. */
+function describeRun(info) {
+  return `${info.scenario} (the egos enter at cycle second ${info.cycleSecond} at ${info.speedKph} km/h), `
+    + `traffic seed ${info.seed}, ${info.demand} veh/h per lane`;
 }
 
 function restart() {
@@ -87,7 +119,7 @@ function restart() {
   try {
     const options = {
       scenario: scenarioName(),
-      seed: Number($('seed').value) >>> 0,
+      seed: seedValue(),
       demand: Number($('demand').value),
       drive,
     };
@@ -95,9 +127,11 @@ function restart() {
     session?.free();
     session = next;
   } catch (e) {
+    // The previous run (if any) goes on; the line below the status still names it.
     setStatus(`Cannot start: ${e.message ?? e}`, 'error');
     return;
   }
+  $('running').textContent = `Running ${describeRun(session.info())}.`;
   runs = session.runs();
   traces = runs.map(() => ({ t: [], x: [], v: [], e: [], er: [] }));
   acc = 0;
@@ -312,7 +346,7 @@ function frame(now) {
       resultsShown = true;
       stats.done = true;
       setPlaying(false);
-      showResults(session.metrics(), runs);
+      showResults(session.metrics(), runs, describeRun(session.info()));
     }
     $('perf').textContent = `${stats.fps ? `${stats.fps.toFixed(0)} fps` : ''}${stats.decisionMs ? ` · policy decision ${stats.decisionMs.meanMs.toFixed(2)} ms mean, ${stats.decisionMs.maxMs.toFixed(2)} ms max over ${stats.decisionMs.count}` : ''}`;
   } catch (e) {

@@ -12,7 +12,9 @@ export function hideResults() {
   $('results').hidden = true;
 }
 
-export function showResults(rows, runs) {
+/** `what`: the scenario, seed and demand the rows come from (shown above the table). */
+export function showResults(rows, runs, what) {
+  $('results-what').textContent = what;
   const idm = rows.find((r) => r.policy === 'idm');
   const body = $('results-table').tBodies[0];
   body.innerHTML = '';
