@@ -44,7 +44,7 @@ browser:
 ## The page's wasm package (release, simd128 from web/.cargo/config.toml) into www/pkg/.
 pkg:
 	@$(DEPS) wasm32 wasm-bindgen wasm-pack
-	echo "pkg: building the wasm package into www/pkg/ (release with LTO: about 6 minutes the first time, under a minute after)"
+	echo "pkg: building the wasm package into www/pkg/ (release with LTO: about 7 minutes on 2 cores the first time, seconds after)"
 	wasm-pack build --target web --release --out-dir ../www/pkg web
 	echo "pkg: www/pkg/ built"
 

@@ -84,7 +84,7 @@ for want in "$@"; do
       if has_wasm_bindgen "$v"; then
         present+=("wasm-bindgen $v")
       else
-        say "installing wasm-bindgen-cli $v, Cargo.lock's version (first use only: cargo builds it, about 3 minutes)"
+        say "installing wasm-bindgen-cli $v, Cargo.lock's version (first use only: cargo builds it: 3 minutes on 2 idle cores, 8 when other builds share them)"
         # No --locked: its lock file pins a crate version the registry does not serve.
         # --force: replaces a wasm-bindgen of another version.
         "$cargo" install wasm-bindgen-cli --version "$v" --force
@@ -96,7 +96,7 @@ for want in "$@"; do
       if command -v wasm-pack >/dev/null; then
         present+=(wasm-pack)
       else
-        say "installing wasm-pack (first use only: cargo builds it, about 2 minutes)"
+        say "installing wasm-pack (first use only: cargo builds it: 2 to 5 minutes)"
         "$cargo" install wasm-pack --locked
         need_on_path wasm-pack
       fi
