@@ -63,7 +63,12 @@ need_on_path() {
   command -v "$1" >/dev/null || die "$1 was installed but is not on PATH ($PATH); cargo installs into ~/.cargo/bin"
 }
 
-(($#)) || die "usage: scripts/deps.sh wasm32|wasm-bindgen|wasm-pack|chromium|chromedriver|playwright|python3 ..."
+known=" wasm32 wasm-bindgen wasm-pack chromium chromedriver playwright python3 "
+(($#)) || die "usage: scripts/deps.sh TOOL... (TOOL:${known% })"
+# Every name is checked before anything is installed: a typo installs nothing.
+for want in "$@"; do
+  [[ $known == *" $want "* ]] || die "unknown tool '$want' (see the list at the top of scripts/deps.sh)"
+done
 
 apt=()      # Debian packages to install, in one apt-get run
 present=()  # what was already there, for one summary line
@@ -112,7 +117,6 @@ for want in "$@"; do
       fi
       ;;
     python3) command -v python3 >/dev/null && present+=(python3) || apt+=(python3) ;;
-    *) die "unknown tool '$want' (see the list at the top of scripts/deps.sh)" ;;
   esac
 done
 

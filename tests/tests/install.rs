@@ -341,7 +341,8 @@ fn an_install_that_leaves_the_tool_off_path_or_an_unknown_tool_is_an_error() {
         "{}",
         text(&out)
     );
-    let (out, calls) = machine.deps(&["chrome"]);
+    // A typo installs nothing, not even the tools named before it.
+    let (out, calls) = machine.deps(&["wasm32", "chrome"]);
     assert!(!out.status.success() && calls.is_empty());
     assert!(
         text(&out).contains("unknown tool 'chrome'"),
