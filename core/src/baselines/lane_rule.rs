@@ -3,7 +3,7 @@
 //! leader's speed, to the adjacent lane with the larger front gap whose side gaps are safe.
 
 use crate::ego::sensors::Perception;
-use crate::world::{DT, STOPPED, Side, World, gaps_in_lane};
+use crate::world::{DT, Lanes, Place, STOPPED, Side, World, gaps_in_lane, nearest_ahead};
 
 /// Front gap under which time accumulates, m.
 pub const CLOSE_GAP: f64 = 5.0;
@@ -38,11 +38,8 @@ impl LaneChangeRule {
         let min_gap = world.config().ego.idm_s0 + 2.0;
         let len = road.vehicle_length;
         let front_gap = |lane: usize| {
-            world.vehicles()[..i]
-                .iter()
-                .rev()
-                .find(|o| o.in_lane(lane))
-                .map_or(f64::INFINITY, |o| o.x - len - me.x)
+            nearest_ahead(world.vehicles(), Lanes::one(lane), Place::Vehicle(i))
+                .map_or(f64::INFINITY, |j| world.vehicles()[j].x - len - me.x)
         };
         let candidates = [(Side::Left, p.warnings.w_l), (Side::Right, p.warnings.w_r)];
         let best = candidates

@@ -5,6 +5,8 @@
 //! randomness was drawn from the caller's RNG when the world was made.
 
 mod ego_run;
+mod gaps;
+mod neighbours;
 mod signal;
 mod traffic;
 mod vehicle;
@@ -12,9 +14,11 @@ mod vehicle;
 use rand::Rng;
 
 pub use ego_run::{EgoCommand, EgoRun, EgoStatus, RunMetrics};
+pub use gaps::{gaps_in_lane, lane_change_acceptable};
+pub use neighbours::{Lanes, Neighbours, Place, nearest_ahead, nearest_behind, neighbours};
 pub use signal::{Phase, Signal, Spat};
 pub use traffic::{Arrival, LaneArrivals, Side, lane_change_draw};
-pub use vehicle::{Idm, Kind, SignalCommit, Vehicle, VehicleType, integrate};
+pub use vehicle::{Idm, Kind, Placement, SignalCommit, Vehicle, VehicleType, integrate};
 
 use crate::config::{RoadConfig, WorldConfig};
 use crate::error::{Error, Result};
@@ -105,20 +109,17 @@ impl World {
             let t =
                 VehicleType::parse(&init.kind).ok_or_else(|| Error::Config(init.kind.clone()))?;
             let r_lat = cfg.vehicles.all()[t.index()].r_lat;
-            vehicles.push(Vehicle {
-                id: next_id,
-                kind: Kind::Background(t),
-                idm: types[t.index()],
-                r_lat: if init.lane_changes { r_lat } else { 0.0 },
-                x: init.x,
-                y: lane_width * (init.lane as f64 + 0.5),
-                v: init.v,
-                a: 0.0,
+            let r_lat = if init.lane_changes { r_lat } else { 0.0 };
+            let at = Placement {
                 lane: init.lane,
-                target: None,
-                commit: SignalCommit::Undecided,
-                seed: rng.next_u64(),
-            });
+                x: init.x,
+                v: init.v,
+            };
+            let (kind, idm) = (Kind::Background(t), types[t.index()]);
+            let seed = rng.next_u64();
+            vehicles.push(Vehicle::new(
+                next_id, kind, idm, r_lat, seed, at, lane_width,
+            ));
             next_id += 1;
         }
         vehicles.sort_by(|a, b| b.x.total_cmp(&a.x));
@@ -218,13 +219,10 @@ impl World {
     pub fn leader_of(&self, i: usize) -> Option<(f64, f64, usize)> {
         let me = &self.vehicles[i];
         let len = self.cfg.road.vehicle_length;
-        // Vehicles are sorted front-most first, so the nearest ahead is the last one before i.
-        self.vehicles[..i]
-            .iter()
-            .enumerate()
-            .rev()
-            .find(|(_, o)| o.in_lane(me.lane) || me.target.is_some_and(|t| o.in_lane(t)))
-            .map(|(j, o)| (o.x - len - me.x, o.v, j))
+        nearest_ahead(&self.vehicles, Lanes::of(me), Place::Vehicle(i)).map(|j| {
+            let o = &self.vehicles[j];
+            (o.x - len - me.x, o.v, j)
+        })
     }
 
     /// Advances one physics step with the ego (if on the road) driven by `cmd`.
@@ -252,21 +250,14 @@ impl World {
         if self.step != entry {
             return;
         }
-        let lane = self.cfg.ego.lane;
-        let ego = Vehicle {
-            id: EGO_ID,
-            kind: Kind::Ego,
-            idm: self.ego_idm(),
-            r_lat: 0.0,
-            x: 0.0,
-            y: self.cfg.road.lane_width * (lane as f64 + 0.5),
-            v: speed,
-            a: 0.0,
+        let (lane, idm) = (self.cfg.ego.lane, self.ego_idm());
+        let at = Placement {
             lane,
-            target: None,
-            commit: SignalCommit::Undecided,
-            seed: 0,
+            x: 0.0,
+            v: speed,
         };
+        let width = self.cfg.road.lane_width;
+        let ego = Vehicle::new(EGO_ID, Kind::Ego, idm, 0.0, 0, at, width);
         self.vehicles.push(ego);
         self.ego = Some(EgoRun::new(entry, speed, &self.cfg));
     }
@@ -296,7 +287,8 @@ impl World {
             }
             let idm = self.types[next.kind.index()];
             // The rear-most vehicle occupying the lane is the one the arrival would follow.
-            let last = self.vehicles.iter().rev().find(|o| o.in_lane(lane));
+            let last = nearest_ahead(&self.vehicles, Lanes::one(lane), Place::At(0.0))
+                .map(|j| &self.vehicles[j]);
             let v = match last {
                 Some(o) if o.x - len < idm.s0 + margin => continue,
                 Some(o) if o.x - len <= range => idm.v_tar.min(o.v),
@@ -304,20 +296,11 @@ impl World {
             };
             self.arrivals[lane].pending.pop_front();
             let r_lat = self.cfg.vehicles.all()[next.kind.index()].r_lat;
-            self.vehicles.push(Vehicle {
-                id: self.next_id,
-                kind: Kind::Background(next.kind),
-                idm,
-                r_lat,
-                x: 0.0,
-                y: self.cfg.road.lane_width * (lane as f64 + 0.5),
-                v,
-                a: 0.0,
-                lane,
-                target: None,
-                commit: SignalCommit::Undecided,
-                seed: next.seed,
-            });
+            let (kind, at) = (Kind::Background(next.kind), Placement { lane, x: 0.0, v });
+            let width = self.cfg.road.lane_width;
+            let id = self.next_id;
+            self.vehicles
+                .push(Vehicle::new(id, kind, idm, r_lat, next.seed, at, width));
             self.next_id += 1;
         }
         // Arrivals enter at x = 0, behind everyone: the order stays sorted.
@@ -343,7 +326,7 @@ impl World {
             else {
                 continue;
             };
-            if lane_change_acceptable(&self.vehicles, i, lane, len) {
+            if lane_change_acceptable(&self.vehicles, i, lane, len, None) {
                 self.vehicles[i].target = Some(lane);
             }
         }
@@ -379,6 +362,11 @@ impl World {
                     (a, b) => a.or(b),
                 };
             }
+            // The sweep form of `nearest_ahead` (one pass instead of a search per vehicle).
+            debug_assert_eq!(
+                lead,
+                nearest_ahead(&self.vehicles, Lanes::of(me), Place::Vehicle(i))
+            );
             self.ahead[me.lane] = Some(i);
             if let Some(t) = me.target {
                 self.ahead[t] = Some(i);
@@ -510,45 +498,6 @@ impl World {
         }
         self.vehicles.drain(..gone);
     }
-}
-
-/// The smaller of the bumper gaps to the new leader and the new follower that vehicle `i`
-/// would have in `lane` (negative when it overlaps someone there).
-pub fn gaps_in_lane(vehicles: &[Vehicle], i: usize, lane: usize, len: f64) -> f64 {
-    let (ahead, behind) = neighbours_in_lane(vehicles, i, lane);
-    let me = &vehicles[i];
-    let ahead = ahead.map_or(f64::INFINITY, |o| o.x - len - me.x);
-    let behind = behind.map_or(f64::INFINITY, |o| me.x - len - o.x);
-    ahead.min(behind)
-}
-
-/// The nearest vehicles ahead of and behind vehicle `i` that occupy `lane`.
-fn neighbours_in_lane(
-    vehicles: &[Vehicle],
-    i: usize,
-    lane: usize,
-) -> (Option<&Vehicle>, Option<&Vehicle>) {
-    let leader = vehicles[..i].iter().rev().find(|o| o.in_lane(lane));
-    let follower = vehicles[i + 1..].iter().find(|o| o.in_lane(lane));
-    (leader, follower)
-}
-
-/// Gap acceptance of a background lane change: both new gaps at least s0 + 2 m (the spec),
-/// and neither the changer behind its new leader nor the new follower behind the changer
-/// needs more than its comfortable deceleration b to match speeds before closing the gap
-/// to 1 m. Without the second condition a car could cut in a few metres ahead of a much
-/// faster follower, a collision no follower braking at 5 m/s^2 can avoid.
-pub fn lane_change_acceptable(vehicles: &[Vehicle], i: usize, lane: usize, len: f64) -> bool {
-    const MARGIN: f64 = 1.0;
-    let me = &vehicles[i];
-    let min_gap = me.idm.s0 + 2.0;
-    // Closing at dv over a gap g needs dv^2 / (2 (g - margin)) of braking.
-    let fits = |gap: f64, dv: f64, b: f64| {
-        gap >= min_gap && (dv <= 0.0 || dv * dv <= 2.0 * b * (gap - MARGIN))
-    };
-    let (ahead, behind) = neighbours_in_lane(vehicles, i, lane);
-    ahead.is_none_or(|o| fits(o.x - len - me.x, me.v - o.v, me.idm.b))
-        && behind.is_none_or(|o| fits(me.x - len - o.x, o.v - me.v, o.idm.b))
 }
 
 /// Signal obedience, shared by background vehicles and the rule-driven ego: on yellow, a

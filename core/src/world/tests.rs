@@ -117,14 +117,14 @@ fn no_cut_in_ahead_of_a_much_faster_follower() {
     let w = world(&cfg, 1);
     let i = w.vehicles().iter().position(|v| v.id == 1).unwrap();
     assert!(gaps_in_lane(w.vehicles(), i, 3, 4.5) >= 4.0);
-    assert!(!lane_change_acceptable(w.vehicles(), i, 3, 4.5));
+    assert!(!lane_change_acceptable(w.vehicles(), i, 3, 4.5, None));
     // The same gap at equal speeds is fine.
     let mut cfg = empty_road();
     place(&mut cfg, "C", 2, 100.0, 12.0, true);
     place(&mut cfg, "C", 3, 88.0, 12.0, false);
     let w = world(&cfg, 1);
     let i = w.vehicles().iter().position(|v| v.id == 1).unwrap();
-    assert!(lane_change_acceptable(w.vehicles(), i, 3, 4.5));
+    assert!(lane_change_acceptable(w.vehicles(), i, 3, 4.5, None));
 }
 
 #[test]

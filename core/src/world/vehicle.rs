@@ -134,7 +134,42 @@ pub struct Vehicle {
     pub seed: u64,
 }
 
+/// Where and how fast a vehicle is put on the road.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placement {
+    pub lane: usize,
+    /// Front bumper, m from the entry.
+    pub x: f64,
+    pub v: f64,
+}
+
 impl Vehicle {
+    /// A vehicle centred in its lane, not changing lanes, undecided at the signal.
+    pub fn new(
+        id: u32,
+        kind: Kind,
+        idm: Idm,
+        r_lat: f64,
+        seed: u64,
+        at: Placement,
+        lane_width: f64,
+    ) -> Self {
+        Self {
+            id,
+            kind,
+            idm,
+            r_lat,
+            x: at.x,
+            y: lane_width * (at.lane as f64 + 0.5),
+            v: at.v,
+            a: 0.0,
+            lane: at.lane,
+            target: None,
+            commit: SignalCommit::Undecided,
+            seed,
+        }
+    }
+
     /// True when the vehicle occupies `lane` (both lanes during a change).
     pub fn in_lane(&self, lane: usize) -> bool {
         self.lane == lane || self.target == Some(lane)

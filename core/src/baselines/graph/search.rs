@@ -12,6 +12,7 @@
 //! are dropped. The limit starts just above the least bound at the start and widens until a
 //! plan is found, capped by the cost of the best simple plan ([`super::upper`]).
 
+use super::bound::CostToGo;
 use super::grid::{MAX_CELLS, Planner, WINDOWS_TRIED, max_time, min_time};
 use super::plan::{Plan, PlanNode, Window};
 
@@ -88,9 +89,116 @@ pub(super) struct Shape {
     pub n_first: usize,
     /// Length of the first edge, m.
     pub first: f64,
-    nk: usize,
-    plane: usize,
+    /// Time buckets per level.
+    buckets: usize,
+    /// Cells per stage plane (levels x buckets).
+    cells: usize,
     stages: usize,
+}
+
+/// The stage plane being filled, with what decides whether a path may enter it.
+struct Filling<'a> {
+    /// Per cell (level-major, then bucket) the best-keyed and the earliest label.
+    cells: &'a mut [[Label; 2]],
+    /// Per level, the touched bucket range.
+    spans: &'a mut [(usize, usize)],
+    /// Per cell and slot, the predecessor.
+    parents: &'a mut [[u32; 2]],
+    /// Per level, the least and most time from this stage to the line.
+    fast: &'a [f64],
+    slow: &'a [f64],
+    ctg: &'a CostToGo,
+    terminal: &'a [f64],
+    window: Window,
+    /// This stage's distance to the line, in stages (0: the line).
+    stages_left: usize,
+    buckets: usize,
+    /// Buckets per second.
+    per_bucket: f64,
+    /// Labels keyed above this are dropped.
+    limit: f64,
+}
+
+impl Filling<'_> {
+    /// Offers a path reaching `level` of this stage at time `t` with cost `cost`, coming
+    /// from `parent` (a cell * 2 + slot of the stage before, or START). It is dropped when
+    /// it can no longer arrive inside the window or cannot beat the limit; otherwise it
+    /// takes its cell's best-keyed slot, its earliest slot, both or neither.
+    fn offer(&mut self, level: usize, t: f64, cost: f64, parent: u32) {
+        let w = self.window;
+        if t + self.fast[level] > w.close || t + self.slow[level] < w.open {
+            return;
+        }
+        let key = if self.stages_left == 0 {
+            cost + self.terminal[level]
+        } else {
+            let fast = self.fast[level];
+            cost + self
+                .ctg
+                .lower(self.stages_left, level, t, fast, w.open, w.close)
+        };
+        if key > self.limit {
+            return;
+        }
+        let bucket = ((t * self.per_bucket) as usize).min(self.buckets - 1);
+        let index = level * self.buckets + bucket;
+        let cell = &mut self.cells[index];
+        let label = Label { c: cost, t, key };
+        let mut taken = false;
+        if key < cell[0].key {
+            cell[0] = label;
+            self.parents[index][0] = parent;
+            taken = true;
+        }
+        if t < cell[1].t || (t == cell[1].t && key < cell[1].key) {
+            cell[1] = label;
+            self.parents[index][1] = parent;
+            taken = true;
+        }
+        if taken {
+            let span = &mut self.spans[level];
+            *span = (span.0.min(bucket), span.1.max(bucket));
+        }
+    }
+}
+
+/// The two planes (or span tables) of the search as (the one filled at the last stage, the
+/// one to fill now, `both[fill]`).
+fn pair<T>(both: &mut [T; 2], fill: usize) -> (&T, &mut T) {
+    let [first, second] = both;
+    if fill == 1 {
+        (&*first, second)
+    } else {
+        (&*second, first)
+    }
+}
+
+/// Every distinct label of a filled plane, level by level and bucket by bucket, as (level,
+/// its id as a parent: cell * 2 + slot, label); the earliest slot only where it differs
+/// from the best-keyed one.
+fn labels<'a>(
+    cells: &'a [[Label; 2]],
+    spans: &'a [(usize, usize)],
+    buckets: usize,
+) -> impl Iterator<Item = (usize, u32, Label)> + 'a {
+    spans
+        .iter()
+        .enumerate()
+        .flat_map(move |(level, &(lo, hi))| {
+            (lo..=hi).flat_map(move |bucket| {
+                let index = level * buckets + bucket;
+                let cell = cells[index];
+                (0..2).filter_map(move |slot| {
+                    let label = cell[slot];
+                    let repeat = slot == 1 && label == cell[0];
+                    (label.c != f64::INFINITY && !repeat).then_some((
+                        level,
+                        (index * 2 + slot) as u32,
+                        label,
+                    ))
+                })
+            })
+        })
 }
 
 impl Planner {
@@ -117,15 +225,15 @@ impl Planner {
 
     fn search(&mut self, d0: f64, v0: f64, w: Window) -> Option<Plan> {
         let n_first = ((d0 - MIN_PLAN_DISTANCE) / self.params.dx).floor() as usize;
-        let nk = (w.close / self.params.bucket) as usize + 1;
+        let buckets = (w.close / self.params.bucket) as usize + 1;
         let s = Shape {
             n_first,
             first: d0 - n_first as f64 * self.params.dx,
-            nk,
-            plane: self.speeds.len() * nk,
+            buckets,
+            cells: self.speeds.len() * buckets,
             stages: n_first + 1,
         };
-        if s.stages * s.plane > MAX_CELLS || n_first > self.ctg.stages() {
+        if s.stages * s.cells > MAX_CELLS || n_first > self.ctg.stages() {
             return None;
         }
         let upper = self.simple_plans(v0, w, &s).unwrap_or(f64::INFINITY);
@@ -164,108 +272,77 @@ impl Planner {
 
     /// The dynamic programme over all stages, dropping labels that cannot beat `upper`.
     fn programme(&mut self, v0: f64, w: Window, s: &Shape, upper: f64) {
-        let ns = self.speeds.len();
-        let nk = s.nk;
-        let inv_bucket = 1.0 / self.params.bucket;
+        let levels = self.speeds.len();
         // Rounding must never drop the bounding plan's own labels.
         let limit = upper + 1e-9 * upper.abs();
         let (a_max, v_limit, v_min, dx) =
             (self.a_max, self.v_limit, self.speeds[0], self.params.dx);
-        let firsts: Vec<(usize, f64, f64)> = self.first_edges(v0, s.first).collect();
+        let first_edges: Vec<(usize, f64, f64)> = self.first_edges(v0, s.first).collect();
         let buf = &mut self.buf;
-        buf.parents.resize(s.stages * s.plane, [START; 2]);
-        for b in 0..2 {
-            buf.planes[b].clear();
-            buf.planes[b].resize(s.plane, [EMPTY; 2]);
-            buf.spans[b].fill((nk, 0));
+        buf.parents.resize(s.stages * s.cells, [START; 2]);
+        for side in 0..2 {
+            buf.planes[side].clear();
+            buf.planes[side].resize(s.cells, [EMPTY; 2]);
+            buf.spans[side].fill((s.buckets, 0));
         }
-        for st in 0..s.stages {
-            // The stage being filled, in stages from the line.
-            let n = s.n_first - st;
-            let d = n as f64 * dx;
-            for j in 0..ns {
-                self.buf.fast[j] = min_time(d, self.speeds[j], a_max, v_limit);
-                self.buf.slow[j] = max_time(d, self.speeds[j], a_max, v_min);
+        for stage in 0..s.stages {
+            let stages_left = s.n_first - stage;
+            let d = stages_left as f64 * dx;
+            for (level, &v) in self.speeds.iter().enumerate() {
+                self.buf.fast[level] = min_time(d, v, a_max, v_limit);
+                self.buf.slow[level] = max_time(d, v, a_max, v_min);
             }
-            let to = st % 2;
-            let buf = &mut self.buf;
-            let [p0, p1] = &mut buf.planes;
-            let [s0, s1] = &mut buf.spans;
-            let (from, to_plane, from_span, to_span) = if to == 1 {
-                (&*p0, p1, &*s0, s1)
-            } else {
-                (&*p1, p0, &*s1, s0)
+            let Buffers {
+                planes,
+                spans,
+                parents,
+                fast,
+                slow,
+                ..
+            } = &mut self.buf;
+            // The two planes alternate: the one filled at the last stage is expanded now.
+            let fill = stage % 2;
+            let (expanded, filling) = pair(planes, fill);
+            let (expanded_spans, filling_spans) = pair(spans, fill);
+            let mut into = Filling {
+                cells: filling,
+                spans: filling_spans,
+                parents: &mut parents[stage * s.cells..(stage + 1) * s.cells],
+                fast,
+                slow,
+                ctg: &self.ctg,
+                terminal: &self.terminal,
+                window: w,
+                stages_left,
+                buckets: s.buckets,
+                per_bucket: 1.0 / self.params.bucket,
+                limit,
             };
-            let parents = &mut buf.parents[st * s.plane..(st + 1) * s.plane];
-            let (fast, slow, ctg, terminal) = (&buf.fast, &buf.slow, &self.ctg, &self.terminal);
-            // Offers a path to cell (level j2, bucket of t2) of the stage being filled.
-            let mut offer = |j2: usize, t2: f64, c2: f64, parent: u32| {
-                if t2 + fast[j2] > w.close || t2 + slow[j2] < w.open {
-                    return;
-                }
-                let key = if n == 0 {
-                    c2 + terminal[j2]
-                } else {
-                    c2 + ctg.lower(n, j2, t2, fast[j2], w.open, w.close)
-                };
-                if key > limit {
-                    return;
-                }
-                let k2 = ((t2 * inv_bucket) as usize).min(nk - 1);
-                let idx = j2 * nk + k2;
-                let cell = &mut to_plane[idx];
-                let label = Label { c: c2, t: t2, key };
-                let mut hit = false;
-                if key < cell[0].key {
-                    cell[0] = label;
-                    parents[idx][0] = parent;
-                    hit = true;
-                }
-                if t2 < cell[1].t || (t2 == cell[1].t && key < cell[1].key) {
-                    cell[1] = label;
-                    parents[idx][1] = parent;
-                    hit = true;
-                }
-                if hit {
-                    let sp = &mut to_span[j2];
-                    *sp = (sp.0.min(k2), sp.1.max(k2));
-                }
-            };
-            if st == 0 {
-                for &(j, t, c) in &firsts {
-                    offer(j, t, c, START);
+            if stage == 0 {
+                for &(level, t, c) in &first_edges {
+                    into.offer(level, t, c, START);
                 }
                 continue;
             }
-            for j in 0..ns {
-                let (klo, khi) = from_span[j];
-                if klo > khi {
-                    continue;
-                }
-                let (lo, hi) = self.reach[j];
-                let row_t = &self.edge_t[j * ns + lo..=j * ns + hi];
-                let row_c = &self.edge_c[j * ns + lo..=j * ns + hi];
-                for k in klo..=khi {
-                    let cell = from[j * nk + k];
-                    for slot in 0..2 {
-                        let lab = cell[slot];
-                        if lab.c == f64::INFINITY || (slot == 1 && lab == cell[0]) {
-                            continue;
-                        }
-                        let parent = ((j * nk + k) * 2 + slot) as u32;
-                        for (j2, (&dt, &dc)) in (lo..=hi).zip(row_t.iter().zip(row_c)) {
-                            offer(j2, lab.t + dt, lab.c + dc, parent);
-                        }
-                    }
+            for (level, parent, label) in labels(expanded, expanded_spans, s.buckets) {
+                let (lo, hi) = self.reach[level];
+                let row = level * levels;
+                let times = &self.edge_t[row + lo..=row + hi];
+                let costs = &self.edge_c[row + lo..=row + hi];
+                for (next, (&dt, &dc)) in (lo..=hi).zip(times.iter().zip(costs)) {
+                    into.offer(next, label.t + dt, label.c + dc, parent);
                 }
             }
             // The expanded plane becomes the next stage's target: clear what it held.
-            let (plane, spans) = (&mut self.buf.planes[1 - to], &mut self.buf.spans[1 - to]);
-            for (j, sp) in spans.iter_mut().enumerate() {
-                if sp.0 <= sp.1 {
-                    plane[j * nk + sp.0..=j * nk + sp.1].fill([EMPTY; 2]);
+            let (plane, spans) = (
+                &mut self.buf.planes[1 - fill],
+                &mut self.buf.spans[1 - fill],
+            );
+            for (level, span) in spans.iter_mut().enumerate() {
+                if span.0 <= span.1 {
+                    plane[level * s.buckets + span.0..=level * s.buckets + span.1].fill([EMPTY; 2]);
                 }
-                *sp = (nk, 0);
+                *span = (s.buckets, 0);
             }
         }
     }
@@ -278,7 +355,7 @@ impl Planner {
         let mut best: Option<(f64, usize, usize)> = None;
         for (j, &(klo, khi)) in self.buf.spans[last].iter().enumerate() {
             for k in klo..=khi {
-                let cell = j * s.nk + k;
+                let cell = j * s.buckets + k;
                 for (slot, lab) in plane[cell].iter().enumerate() {
                     if lab.key < best.map_or(f64::INFINITY, |b| b.0) {
                         best = Some((lab.key, cell, slot));
@@ -289,8 +366,8 @@ impl Planner {
         let (total, mut cell, mut slot) = best?;
         let mut levels = vec![0; s.stages];
         for st in (0..s.stages).rev() {
-            levels[st] = cell / s.nk;
-            let p = self.buf.parents[st * s.plane + cell][slot];
+            levels[st] = cell / s.buckets;
+            let p = self.buf.parents[st * s.cells + cell][slot];
             if p == START {
                 break;
             }

@@ -1,0 +1,73 @@
+//! Gap acceptance: whether a vehicle may appear in a lane, by changing into it or by
+//! entering the road, next to the vehicles that occupy it (those moving into it included).
+
+use super::Vehicle;
+use super::neighbours::{Lanes, Place, neighbours};
+
+/// A follower that is not on the road yet: the ego before its entry, counted as if it were
+/// already driving toward the entry at its entry speed, so that background vehicles do not
+/// change into its lane just ahead of where it will appear.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Approaching {
+    pub lane: usize,
+    /// Front bumper, m (negative: before the entry).
+    pub x: f64,
+    pub v: f64,
+    /// Its comfortable deceleration, m/s^2.
+    pub b: f64,
+}
+
+/// How close (m) a follower may come while braking to its leader's speed.
+const MARGIN: f64 = 1.0;
+
+/// True when a follower at `v_back`, `gap` metres behind a leader at `v_front`, has at least
+/// `min_gap` and matches speeds braking at `b` before closing to [`MARGIN`]: closing at dv
+/// over a gap g needs dv^2 / (2 (g - margin)) of braking.
+fn can_follow(gap: f64, v_back: f64, v_front: f64, b: f64, min_gap: f64) -> bool {
+    let dv = v_back - v_front;
+    gap >= min_gap && (dv <= 0.0 || dv * dv <= 2.0 * b * (gap - MARGIN))
+}
+
+/// The smaller of the bumper gaps to the new leader and the new follower that vehicle `i`
+/// would have in `lane` (negative when it overlaps someone there).
+pub fn gaps_in_lane(vehicles: &[Vehicle], i: usize, lane: usize, len: f64) -> f64 {
+    let n = neighbours(vehicles, Lanes::one(lane), Place::Vehicle(i));
+    let me = &vehicles[i];
+    let ahead = n
+        .ahead
+        .map_or(f64::INFINITY, |j| vehicles[j].x - len - me.x);
+    let behind = n
+        .behind
+        .map_or(f64::INFINITY, |j| me.x - len - vehicles[j].x);
+    ahead.min(behind)
+}
+
+/// Gap acceptance of a background lane change: both new gaps at least s0 + 2 m (the spec),
+/// and neither the changer behind its new leader nor the new follower behind the changer
+/// needs more than its comfortable deceleration b to match speeds before closing the gap
+/// to 1 m. Without the second condition a car could cut in a few metres ahead of a much
+/// faster follower, a collision no follower braking at 5 m/s^2 can avoid. With no follower
+/// on the road in `lane`, an `approaching` one there (the ego before its entry) is the
+/// follower, like any other.
+pub fn lane_change_acceptable(
+    vehicles: &[Vehicle],
+    i: usize,
+    lane: usize,
+    len: f64,
+    approaching: Option<Approaching>,
+) -> bool {
+    let me = &vehicles[i];
+    let min_gap = me.idm.s0 + 2.0;
+    let n = neighbours(vehicles, Lanes::one(lane), Place::Vehicle(i));
+    let leader_ok = n
+        .ahead
+        .map(|j| &vehicles[j])
+        .is_none_or(|o| can_follow(o.x - len - me.x, me.v, o.v, me.idm.b, min_gap));
+    let follower_ok = match n.behind.map(|j| &vehicles[j]) {
+        Some(o) => can_follow(me.x - len - o.x, o.v, me.v, o.idm.b, min_gap),
+        None => approaching
+            .filter(|f| f.lane == lane)
+            .is_none_or(|f| can_follow(me.x - len - f.x, f.v, me.v, f.b, min_gap)),
+    };
+    leader_ok && follower_ok
+}
