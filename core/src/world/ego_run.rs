@@ -112,6 +112,12 @@ impl EgoRun {
         }
     }
 
+    /// The ego's entry was refused (no safe gap for as long as its time limit): the run
+    /// ends truncated without having driven.
+    pub(super) fn refuse(&mut self) {
+        self.status = EgoStatus::TimedOut;
+    }
+
     pub(super) fn collide(&mut self) {
         self.collisions += 1;
         if self.status == EgoStatus::Running {

@@ -1,8 +1,8 @@
 //! Gap acceptance: whether a vehicle may appear in a lane, by changing into it or by
 //! entering the road, next to the vehicles that occupy it (those moving into it included).
 
-use super::Vehicle;
-use super::neighbours::{Lanes, Place, neighbours};
+use super::neighbours::{Lanes, Place, nearest_ahead, neighbours};
+use super::{Idm, Vehicle};
 
 /// A follower that is not on the road yet: the ego before its entry, counted as if it were
 /// already driving toward the entry at its entry speed, so that background vehicles do not
@@ -70,4 +70,13 @@ pub fn lane_change_acceptable(
             .is_none_or(|f| can_follow(me.x - len - f.x, f.v, me.v, f.b, min_gap)),
     };
     leader_ok && follower_ok
+}
+
+/// True when a vehicle driving `idm` can enter `lane` at x = 0 at speed `v`: the nearest
+/// vehicle ahead occupying the lane, one changing into it included, is at least s0 + 2 m
+/// away and the entrant can match its speed braking at b, the lane-change rule's test.
+pub fn entry_acceptable(vehicles: &[Vehicle], lane: usize, v: f64, idm: &Idm, len: f64) -> bool {
+    nearest_ahead(vehicles, Lanes::one(lane), Place::At(0.0))
+        .map(|j| &vehicles[j])
+        .is_none_or(|o| can_follow(o.x - len, v, o.v, idm.b, idm.s0 + 2.0))
 }

@@ -14,7 +14,7 @@ mod vehicle;
 use rand::Rng;
 
 pub use ego_run::{EgoCommand, EgoRun, EgoStatus, RunMetrics};
-pub use gaps::{gaps_in_lane, lane_change_acceptable};
+pub use gaps::{Approaching, entry_acceptable, gaps_in_lane, lane_change_acceptable};
 pub use neighbours::{Lanes, Neighbours, Place, nearest_ahead, nearest_behind, neighbours};
 pub use signal::{Phase, Signal, Spat};
 pub use traffic::{Arrival, LaneArrivals, Side, lane_change_draw};
@@ -53,7 +53,11 @@ pub struct World {
     vehicles: Vec<Vehicle>,
     arrivals: Vec<LaneArrivals>,
     next_id: u32,
+    /// The step at which the ego enters next (moved on while its entry gap is refused) and
+    /// its entry speed.
     ego_entry: Option<(u64, f64)>,
+    /// The step the ego was scheduled to enter at.
+    ego_scheduled: u64,
     ego: Option<EgoRun>,
     /// Overlapping pairs (ids) seen at the end of the last step, to count each collision once.
     overlaps: Vec<(u32, u32)>,
@@ -131,6 +135,7 @@ impl World {
             arrivals,
             next_id,
             ego_entry: ego.map(|e| (warmup_steps, e.speed)),
+            ego_scheduled: warmup_steps,
             ego: None,
             overlaps: Vec::new(),
             collisions: 0,
@@ -180,9 +185,15 @@ impl World {
     pub fn ego_run(&self) -> Option<&EgoRun> {
         self.ego.as_ref()
     }
-    /// World step at which the ego enters, if any.
+    /// World step at which the ego enters, if any: the scheduled one until its entry gap
+    /// is refused ([`entry_acceptable`]), then the next step it tries.
     pub fn ego_entry_step(&self) -> Option<u64> {
         self.ego_entry.map(|(s, _)| s)
+    }
+    /// Physics steps the ego's entry waited for a safe gap (0 before its entry is due).
+    pub fn ego_entry_delay(&self) -> u64 {
+        self.ego_entry
+            .map_or(0, |(s, _)| s.saturating_sub(self.ego_scheduled))
     }
     /// Collisions between any two vehicles so far (each overlap counted once).
     pub fn collisions(&self) -> u64 {
@@ -243,14 +254,30 @@ impl World {
         self.remove_exited();
     }
 
+    /// Puts the ego on the road at its entry step if the gap ahead in its lane, vehicles
+    /// changing into it included, is safe at its entry speed; otherwise the entry waits a
+    /// step (its lane stays held). After waiting as long as the ego's time limit the entry
+    /// is refused: the run ends truncated without the ego on the road.
     fn spawn_ego(&mut self) {
         let Some((entry, speed)) = self.ego_entry else {
             return;
         };
-        if self.step != entry {
+        if self.step != entry || self.ego.is_some() {
             return;
         }
         let (lane, idm) = (self.cfg.ego.lane, self.ego_idm());
+        let len = self.cfg.road.vehicle_length;
+        if !entry_acceptable(&self.vehicles, lane, speed, &idm, len) {
+            let waited = (entry - self.ego_scheduled) as f64 * DT;
+            if waited < self.cfg.ego.time_limit - 1e-9 {
+                self.ego_entry = Some((entry + 1, speed));
+            } else {
+                let mut run = EgoRun::new(entry, speed, &self.cfg);
+                run.refuse();
+                self.ego = Some(run);
+            }
+            return;
+        }
         let at = Placement {
             lane,
             x: 0.0,
@@ -260,6 +287,20 @@ impl World {
         let ego = Vehicle::new(EGO_ID, Kind::Ego, idm, 0.0, 0, at, width);
         self.vehicles.push(ego);
         self.ego = Some(EgoRun::new(entry, speed, &self.cfg));
+    }
+
+    /// The ego as a follower in its lane before it enters (see [`Approaching`]).
+    fn approaching_ego(&self) -> Option<Approaching> {
+        let (entry, speed) = self.ego_entry?;
+        if self.ego.is_some() || self.step >= entry {
+            return None;
+        }
+        Some(Approaching {
+            lane: self.cfg.ego.lane,
+            x: -speed * (entry - self.step) as f64 * DT,
+            v: speed,
+            b: self.cfg.ego.idm_b,
+        })
     }
 
     /// True while arrivals in `lane` are held back for the ego's entry.
@@ -313,6 +354,7 @@ impl World {
         let road = &self.cfg.road;
         let (len, lanes) = (road.vehicle_length, road.lanes);
         let no_change_from = road.stop_line - road.no_change_zone;
+        let ego = self.approaching_ego();
         for i in 0..self.vehicles.len() {
             let me = &self.vehicles[i];
             if me.kind == Kind::Ego || me.target.is_some() || me.r_lat <= 0.0 {
@@ -326,7 +368,7 @@ impl World {
             else {
                 continue;
             };
-            if lane_change_acceptable(&self.vehicles, i, lane, len, None) {
+            if lane_change_acceptable(&self.vehicles, i, lane, len, ego) {
                 self.vehicles[i].target = Some(lane);
             }
         }

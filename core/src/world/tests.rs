@@ -305,3 +305,104 @@ fn time_limit_truncates() {
     assert!(run.truncated() && !run.terminated());
     assert_eq!(run.steps, 250);
 }
+
+#[test]
+fn background_cars_do_not_change_in_just_ahead_of_the_entering_ego() {
+    // A slow car in lane 1 would change into lane 2 with nobody behind it there; the ego,
+    // due in 1 s at 50 km/h, counts as its follower (13.9 m back from the entry) and
+    // would need (13.9 - 5)^2 / (2 (12.4 - 1)) = 3.5 m/s^2 of braking against its b = 3.
+    let mut cfg = empty_road();
+    place(&mut cfg, "B", 1, 3.0, 5.0, true);
+    let w = world(&cfg, 1);
+    assert!(lane_change_acceptable(w.vehicles(), 0, 2, 4.5, None));
+    let ego = |x: f64| Approaching {
+        lane: 2,
+        x,
+        v: 50.0 / 3.6,
+        b: 3.0,
+    };
+    assert!(!lane_change_acceptable(
+        w.vehicles(),
+        0,
+        2,
+        4.5,
+        Some(ego(-50.0 / 3.6))
+    ));
+    // Farther back, or approaching another lane, it does not stand in the way.
+    assert!(lane_change_acceptable(
+        w.vehicles(),
+        0,
+        2,
+        4.5,
+        Some(ego(-60.0))
+    ));
+    let elsewhere = Approaching {
+        lane: 3,
+        ..ego(-1.0)
+    };
+    assert!(lane_change_acceptable(
+        w.vehicles(),
+        0,
+        2,
+        4.5,
+        Some(elsewhere)
+    ));
+}
+
+#[test]
+fn the_ego_entry_waits_for_a_car_changing_into_its_lane() {
+    // A car 8 m from the entry at 3 m/s, half-way from lane 1 into lane 2, as the ego is due
+    // at 50 km/h: entering now would be a collision no braking avoids.
+    let mut cfg = empty_road();
+    cfg.traffic.warmup = 0.0;
+    place(&mut cfg, "B", 1, 8.0, 3.0, false);
+    let entry = EgoEntry {
+        cycle_second: 0.0,
+        speed: 50.0 / 3.6,
+    };
+    let mut w = World::new(&cfg, Some(entry), &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+    w.vehicles[0].target = Some(2);
+    w.vehicles[0].y = 3.5 * 2.0;
+    let idm = w.ego_idm();
+    assert!(!entry_acceptable(w.vehicles(), 2, entry.speed, &idm, 4.5));
+    while w.ego_vehicle().is_none() {
+        w.step(&EgoCommand::default());
+    }
+    assert!(w.ego_entry_delay() > 0, "the ego entered at once");
+    let i = w
+        .vehicles()
+        .iter()
+        .position(|v| v.kind == Kind::Ego)
+        .unwrap();
+    let (gap, v_lead, _) = w.leader_of(i).unwrap();
+    let closing = entry.speed - v_lead;
+    assert!(
+        closing * closing <= 2.0 * 3.0 * (gap - 1.0) + 1.0,
+        "gap {gap} at {closing} m/s closing"
+    );
+    let run = w.ego_run().unwrap();
+    // The run starts when the ego is on the road: the step it entered is its first.
+    assert_eq!(run.entry_step, w.ego_entry_step().unwrap());
+    assert_eq!(run.steps, 1);
+}
+
+#[test]
+fn an_entry_blocked_for_the_whole_time_limit_is_refused() {
+    let mut cfg = empty_road();
+    cfg.traffic.warmup = 0.0;
+    // A car starting from rest 3 m from the entry needs 1.9 s to leave the ego 4 m.
+    cfg.ego.time_limit = 1.0;
+    place(&mut cfg, "C", 2, 3.0, 0.0, false);
+    let entry = EgoEntry {
+        cycle_second: 0.0,
+        speed: 10.0,
+    };
+    let mut w = World::new(&cfg, Some(entry), &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+    let mut driver = crate::baselines::IdmPolicy::new();
+    crate::policy::run_episode(&mut w, &mut driver, |w| {
+        assert!(w.ego_vehicle().is_none() && w.collisions() == 0);
+    });
+    let run = w.ego_run().unwrap();
+    assert!(run.truncated() && !run.metrics().completed);
+    assert_eq!(w.ego_entry_delay(), 50);
+}

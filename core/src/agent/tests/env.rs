@@ -40,8 +40,10 @@ fn exit_terminates_and_the_time_limit_truncates() {
 
 #[test]
 fn a_collision_terminates_with_the_danger_term() {
-    // A vehicle standing just ahead of the entry: no brake can stop in time.
+    // A vehicle starting from rest just ahead of the entry, and an ego whose brakes are too
+    // weak (0.5 m/s^2) to keep behind it once the world lets it enter.
     let mut cfg = quiet();
+    (cfg.world.ego.max_accel, cfg.world.ego.eb_decel) = (0.5, 0.5);
     cfg.world.initial.push(InitialVehicle {
         kind: "F".into(),
         lane: 2,
