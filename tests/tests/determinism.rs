@@ -7,7 +7,7 @@ use ecodrive_core::{Scenario, WorldConfig};
 use ecodrive_tests::golden_digest;
 
 /// Update only on a deliberate change of the model, together with web/tests/determinism.rs.
-const GOLDEN: &str = "1c21cda4fd6ea0f9";
+const GOLDEN: &str = "a039f50c1c037dee";
 
 #[test]
 fn golden_digest_of_c30s20_seed_7() {

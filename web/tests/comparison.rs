@@ -55,12 +55,12 @@ const HRL_SEEDED: RunMetrics = RunMetrics {
     red_light_violations: 0,
     completed: true,
 };
-const GRAPH_ENERGY: f64 = 360.3025012253301;
-const GRAPH_REGEN: f64 = 288.0224404970857;
-const GRAPH_TIME: f64 = 55.618744082553235;
-const IDM_ENERGY: f64 = 348.2455011200537;
-const IDM_REGEN: f64 = 282.6357343863635;
-const IDM_TIME: f64 = 55.59300889007155;
+const GRAPH_ENERGY: f64 = 328.80576328711015;
+const GRAPH_REGEN: f64 = 265.32774736853395;
+const GRAPH_TIME: f64 = 52.92206281898764;
+const IDM_ENERGY: f64 = 350.7052845979146;
+const IDM_REGEN: f64 = 293.55298082510046;
+const IDM_TIME: f64 = 57.316356390196916;
 
 /// A network that drives the same everywhere: the `cpu` preset initialised from a fixed
 /// seed (ChaCha8), through the page's loading path.

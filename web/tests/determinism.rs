@@ -6,7 +6,7 @@ use wasm_bindgen_test::*;
 wasm_bindgen_test_configure!(run_in_browser);
 
 /// Same value as the native golden in tests/tests/determinism.rs (C30S20, seed 7, IDM ego).
-const GOLDEN: &str = "1c21cda4fd6ea0f9";
+const GOLDEN: &str = "a039f50c1c037dee";
 
 #[wasm_bindgen_test]
 fn golden_digest_matches_native() {

@@ -13,8 +13,8 @@ pub struct Approaching {
     /// Front bumper, m (negative: before the entry).
     pub x: f64,
     pub v: f64,
-    /// Its comfortable deceleration, m/s^2.
-    pub b: f64,
+    /// The IDM it is judged by as a follower (the ego's own).
+    pub idm: Idm,
 }
 
 /// How close (m) a follower may come while braking to its leader's speed.
@@ -26,6 +26,14 @@ const MARGIN: f64 = 1.0;
 fn can_follow(gap: f64, v_back: f64, v_front: f64, b: f64, min_gap: f64) -> bool {
     let dv = v_back - v_front;
     gap >= min_gap && (dv <= 0.0 || dv * dv <= 2.0 * b * (gap - MARGIN))
+}
+
+/// [`can_follow`] for a follower driving `idm`, and its IDM would not brake harder than its
+/// b behind the leader (MOBIL's safety criterion). The kinematic test alone let a car cut
+/// in 9 m ahead of one 5 m/s faster (1.4 m/s^2 to match speeds), to which the follower's
+/// IDM answered with -56 m/s^2, and the ego 5 m behind that follower could not stop.
+fn safe_behind(idm: &Idm, gap: f64, v_back: f64, v_front: f64, min_gap: f64) -> bool {
+    can_follow(gap, v_back, v_front, idm.b, min_gap) && idm.interact(v_back, v_front, gap) >= -idm.b
 }
 
 /// The smaller of the bumper gaps to the new leader and the new follower that vehicle `i`
@@ -45,8 +53,9 @@ pub fn gaps_in_lane(vehicles: &[Vehicle], i: usize, lane: usize, len: f64) -> f6
 /// Gap acceptance of a background lane change: both new gaps at least s0 + 2 m (the spec),
 /// and neither the changer behind its new leader nor the new follower behind the changer
 /// needs more than its comfortable deceleration b to match speeds before closing the gap
-/// to 1 m. Without the second condition a car could cut in a few metres ahead of a much
-/// faster follower, a collision no follower braking at 5 m/s^2 can avoid. With no follower
+/// to 1 m, nor would brake harder than b by its IDM ([`safe_behind`]). Without these a car
+/// could cut in a few metres ahead of a much faster follower, a collision no follower
+/// braking at 5 m/s^2 can avoid. With no follower
 /// on the road in `lane`, an `approaching` one there (the ego before its entry) is the
 /// follower, like any other.
 pub fn lane_change_acceptable(
@@ -62,12 +71,12 @@ pub fn lane_change_acceptable(
     let leader_ok = n
         .ahead
         .map(|j| &vehicles[j])
-        .is_none_or(|o| can_follow(o.x - len - me.x, me.v, o.v, me.idm.b, min_gap));
+        .is_none_or(|o| safe_behind(&me.idm, o.x - len - me.x, me.v, o.v, min_gap));
     let follower_ok = match n.behind.map(|j| &vehicles[j]) {
-        Some(o) => can_follow(me.x - len - o.x, o.v, me.v, o.idm.b, min_gap),
+        Some(o) => safe_behind(&o.idm, me.x - len - o.x, o.v, me.v, min_gap),
         None => approaching
             .filter(|f| f.lane == lane)
-            .is_none_or(|f| can_follow(me.x - len - f.x, f.v, me.v, f.b, min_gap)),
+            .is_none_or(|f| safe_behind(&f.idm, me.x - len - f.x, f.v, me.v, min_gap)),
     };
     leader_ok && follower_ok
 }

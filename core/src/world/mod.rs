@@ -241,13 +241,16 @@ impl World {
         let t = self.time();
         self.spawn_ego();
         self.spawn_arrivals(t);
+        // The ego's change starts before the background's decisions, which then see it in
+        // its new lane: otherwise a car beside it could take the same lane in the same step.
+        self.start_ego_lane_change(cmd);
         if self.step.is_multiple_of(STEPS_PER_SECOND) {
             self.lane_change_decisions(self.step / STEPS_PER_SECOND);
         }
         let spat = self.spat();
         self.update_commits(spat.phase);
         self.compute_accelerations(cmd);
-        self.integrate_all(spat.phase, cmd);
+        self.integrate_all(spat.phase);
         self.step += 1;
         self.vehicles.sort_by(|a, b| b.x.total_cmp(&a.x));
         self.count_collisions();
@@ -299,8 +302,25 @@ impl World {
             lane: self.cfg.ego.lane,
             x: -speed * (entry - self.step) as f64 * DT,
             v: speed,
-            b: self.cfg.ego.idm_b,
+            idm: self.ego_idm(),
         })
+    }
+
+    /// Starts the lane change `cmd` asks for (none during one, or toward no lane).
+    fn start_ego_lane_change(&mut self, cmd: &EgoCommand) {
+        let lanes = self.cfg.road.lanes;
+        let Some(ego) = self.vehicles.iter_mut().find(|v| v.kind == Kind::Ego) else {
+            return;
+        };
+        if ego.target.is_none()
+            && let Some(side) = cmd.lane_change
+            && let Some(t) = side.of(ego.lane, lanes)
+        {
+            ego.target = Some(t);
+            if let Some(run) = self.ego.as_mut() {
+                run.lane_changes += 1;
+            }
+        }
     }
 
     /// True while arrivals in `lane` are held back for the ego's entry.
@@ -447,24 +467,14 @@ impl World {
         a.min((self.cfg.road.speed_limit - ego.v) / DT)
     }
 
-    fn integrate_all(&mut self, phase: Phase, cmd: &EgoCommand) {
+    fn integrate_all(&mut self, phase: Phase) {
         let road = &self.cfg.road;
-        let (stop, lanes, lane_width) = (road.stop_line, road.lanes, road.lane_width);
+        let (stop, lane_width) = (road.stop_line, road.lane_width);
         let ego_lat = self.cfg.ego.lateral_speed;
         let bg_lat = self.cfg.traffic.lateral_speed;
         let mut ego_energy = None;
         for (i, veh) in self.vehicles.iter_mut().enumerate() {
             let is_ego = veh.kind == Kind::Ego;
-            if is_ego
-                && veh.target.is_none()
-                && let Some(side) = cmd.lane_change
-                && let Some(t) = side.of(veh.lane, lanes)
-            {
-                veh.target = Some(t);
-                if let Some(run) = self.ego.as_mut() {
-                    run.lane_changes += 1;
-                }
-            }
             let (x0, v0) = (veh.x, veh.v);
             let (x, v, a) = integrate(x0, v0, self.accel[i], DT);
             veh.x = x;

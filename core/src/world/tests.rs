@@ -118,10 +118,16 @@ fn no_cut_in_ahead_of_a_much_faster_follower() {
     let i = w.vehicles().iter().position(|v| v.id == 1).unwrap();
     assert!(gaps_in_lane(w.vehicles(), i, 3, 4.5) >= 4.0);
     assert!(!lane_change_acceptable(w.vehicles(), i, 3, 4.5, None));
-    // The same gap at equal speeds is fine.
+    // At equal speeds (10 m/s) a gap of 15.5 m is fine: the follower's IDM brakes at
+    // 1.4 m/s^2. The same 7.5 m gap is not: its IDM would brake at 9.4 m/s^2.
     let mut cfg = empty_road();
-    place(&mut cfg, "C", 2, 100.0, 12.0, true);
-    place(&mut cfg, "C", 3, 88.0, 12.0, false);
+    place(&mut cfg, "C", 2, 100.0, 10.0, true);
+    place(&mut cfg, "C", 3, 88.0, 10.0, false);
+    let w = world(&cfg, 1);
+    assert!(!lane_change_acceptable(w.vehicles(), 0, 3, 4.5, None));
+    let mut cfg = empty_road();
+    place(&mut cfg, "C", 2, 100.0, 10.0, true);
+    place(&mut cfg, "C", 3, 80.0, 10.0, false);
     let w = world(&cfg, 1);
     let i = w.vehicles().iter().position(|v| v.id == 1).unwrap();
     assert!(lane_change_acceptable(w.vehicles(), i, 3, 4.5, None));
@@ -319,7 +325,7 @@ fn background_cars_do_not_change_in_just_ahead_of_the_entering_ego() {
         lane: 2,
         x,
         v: 50.0 / 3.6,
-        b: 3.0,
+        idm: w.ego_idm(),
     };
     assert!(!lane_change_acceptable(
         w.vehicles(),
@@ -405,4 +411,66 @@ fn an_entry_blocked_for_the_whole_time_limit_is_refused() {
     let run = w.ego_run().unwrap();
     assert!(run.truncated() && !run.metrics().completed);
     assert_eq!(w.ego_entry_delay(), 50);
+}
+
+#[test]
+fn no_cut_in_that_makes_the_follower_brake_harder_than_b() {
+    // Traffic seed 20127 at C30S20: a type-F car (8.2 m/s, lane 4) cut in 9.2 m ahead of a
+    // type A at 13 m/s in lane 3. Matching speeds takes only 1.4 m/s^2, but the A's IDM
+    // answers with -56 m/s^2, and the ego 5 m behind the A could not stop.
+    let mut cfg = empty_road();
+    place(&mut cfg, "F", 4, 189.41, 8.2, true);
+    place(&mut cfg, "A", 3, 175.71, 13.04, false);
+    let w = world(&cfg, 1);
+    let follower = &w.vehicles()[1];
+    assert!(follower.idm.interact(13.04, 8.2, 189.41 - 4.5 - 175.71) < -follower.idm.b);
+    assert!(!lane_change_acceptable(w.vehicles(), 0, 3, 4.5, None));
+    // Well ahead of the A the same change is fine.
+    let mut cfg = empty_road();
+    place(&mut cfg, "F", 4, 240.0, 8.2, true);
+    place(&mut cfg, "A", 3, 175.71, 13.04, false);
+    assert!(lane_change_acceptable(
+        world(&cfg, 1).vehicles(),
+        0,
+        3,
+        4.5,
+        None
+    ));
+}
+
+#[test]
+fn a_car_beside_the_ego_does_not_take_the_lane_the_ego_changes_into() {
+    // Traffic seed 20272 at C50S50: the ego (lane 2) and a car in lane 4 beside it both
+    // started changing into lane 3 on the same whole second.
+    let mut cfg = empty_road();
+    cfg.traffic.warmup = 0.0;
+    place(&mut cfg, "A", 4, 0.0, 10.0, true);
+    let entry = EgoEntry {
+        cycle_second: 0.0,
+        speed: 10.0,
+    };
+    let mut w = World::new(&cfg, Some(entry), &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+    // A seed whose draws keep the car in its lane at second 0 and send it left at second 1.
+    let seed = (0u64..)
+        .find(|&s| {
+            Side::from_draw(lane_change_draw(s, 0), 0.3).is_none()
+                && Side::from_draw(lane_change_draw(s, 1), 0.3) == Some(Side::Left)
+        })
+        .unwrap();
+    w.vehicles[0].seed = seed;
+    let keep = EgoCommand::default();
+    for _ in 0..50 {
+        w.step(&keep);
+    }
+    w.step(&EgoCommand {
+        lane_change: Some(Side::Right),
+        ..keep
+    });
+    assert_eq!(w.ego_vehicle().unwrap().target, Some(3));
+    assert_eq!(by_id(&w, 1).target, None, "the car took lane 3 too");
+    for _ in 0..150 {
+        w.step(&keep);
+    }
+    assert_eq!(w.collisions(), 0);
+    assert_eq!(w.ego_vehicle().unwrap().lane, 3);
 }

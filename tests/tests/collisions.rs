@@ -1,7 +1,11 @@
-//! The ego's entry is never into an unavoidable collision: traffic seed 20225 had a type-B
-//! car change from lane 1 into lane 2 a few metres ahead of the ego as it entered at
-//! 40-50 km/h, at every entry cycle second of the grid (holding back arrivals in the ego's
-//! lane did not stop lane changes into it).
+//! The collisions issue 13 reported, each the world's fault, never again:
+//! - traffic seed 20225, every C at S40 and S50: a type-B car changed from lane 1 into
+//!   lane 2 a few metres ahead of the ego as it entered (holding back arrivals in the ego's
+//!   lane did not stop lane changes into it);
+//! - seed 20127 at C30S20 and C40S20 (Graph, 14.5 s after entry): a cut-in ahead of a type
+//!   A made its IDM brake at 56 m/s^2, 5 m ahead of the ego;
+//! - seed 20272 at C50S50 (Graph, 82 s after entry): the ego and a car two lanes over
+//!   started changing into the lane between them on the same step.
 
 use ecodrive_core::baselines::{GraphPolicy, IdmPolicy};
 use ecodrive_core::policy::run_episode;
@@ -35,6 +39,21 @@ fn the_ego_never_enters_beside_a_car_changing_into_its_lane() {
             let graph = &mut GraphPolicy::new(&cfg).unwrap();
             let (graph, m) = run(&cfg, scenario, 20225, graph);
             assert_eq!(graph, 0, "Graph {scenario}: {m}");
+        }
+    }
+}
+
+#[test]
+fn graph_never_meets_a_cut_in_it_cannot_brake_for_or_a_shared_lane_change() {
+    let cfg = WorldConfig::default();
+    for (name, seed) in [("C30S20", 20127), ("C40S20", 20127), ("C50S50", 20272)] {
+        let scenario: Scenario = name.parse().unwrap();
+        for policy in [
+            &mut GraphPolicy::new(&cfg).unwrap() as &mut dyn Policy,
+            &mut IdmPolicy::new(),
+        ] {
+            let (collisions, m) = run(&cfg, scenario, seed, policy);
+            assert_eq!(collisions, 0, "{} {name} seed {seed}: {m}", policy.name());
         }
     }
 }
