@@ -7,7 +7,8 @@ use std::process::Output;
 
 const POLICIES: &str = "idm,graph";
 const HEADER: &str = "policy,scenario,entry_s,speed_kph,seed,energy_kj,energy_regen_kj,\
-                      travel_time_s,stops,lane_changes,collisions,red_light_violations,completed";
+                      travel_time_s,stops,lane_changes,collisions,red_light_violations,completed,\
+                      sweep,demand_veh_h,entry_delay_s";
 
 fn out_dir(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("eval-{name}"));
@@ -63,7 +64,8 @@ fn small_grid_writes_runs_summary_and_plots() {
         }
     }
     for r in &rows {
-        assert_eq!(r.len(), 13, "{r:?}");
+        assert_eq!(r.len(), 16, "{r:?}");
+        assert_eq!((r[13], r[14]), ("grid", ""), "{r:?}");
         for value in &r[2..12] {
             let x: f64 = value.parse().unwrap_or_else(|_| panic!("{value} in {r:?}"));
             assert!(x.is_finite() && x >= 0.0, "{r:?}");

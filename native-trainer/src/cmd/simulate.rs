@@ -9,6 +9,7 @@ use ecodrive_core::policy::step_with;
 use ecodrive_core::world::World;
 use ecodrive_core::{Scenario, WorldConfig};
 
+use crate::cmd::eval::{HEADER, Job, RunRecord, Sweep, row};
 use crate::cmd::policies::{DriverArgs, PolicyName, make_policy, seeded};
 use crate::io::write_atomic;
 
@@ -23,6 +24,10 @@ pub struct Args {
     /// Traffic seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Arrivals in every lane, veh/h (replaces the configuration's demand), as a stress
+    /// run of `ecodrive eval` lists it.
+    #[arg(long)]
+    demand: Option<f64>,
     #[command(flatten)]
     driver: DriverArgs,
     /// Seconds of world time to run at most (default: until the ego's run ends, or 300 s
@@ -35,6 +40,9 @@ pub struct Args {
     /// Print a hex digest of the whole trajectory's bits.
     #[arg(long)]
     digest: bool,
+    /// Print the ego's run as `ecodrive eval` writes it in runs.csv (header and row).
+    #[arg(long)]
+    metrics: bool,
 }
 
 /// Loads a configuration file, or the defaults.
@@ -47,14 +55,30 @@ pub fn load_config(path: Option<&PathBuf>) -> Result<WorldConfig> {
     WorldConfig::from_toml(&text).with_context(|| format!("in {}", path.display()))
 }
 
-/// The trajectory of a run as CSV text and its digest.
+/// `cfg` with `demand` veh/h arriving in every lane.
+pub fn with_demand(cfg: &WorldConfig, demand: f64) -> WorldConfig {
+    let mut out = cfg.clone();
+    out.traffic.demand = vec![demand; cfg.road.lanes];
+    out
+}
+
+/// A finished simulation: the trajectory as CSV text, its digest, the world at the end and
+/// the driver's short name.
+pub struct Simulated {
+    pub csv: String,
+    pub digest: Digest,
+    pub world: World,
+    pub policy: &'static str,
+}
+
+/// Runs the world and records its trajectory.
 pub fn trajectory(
     cfg: &WorldConfig,
     scenario: Option<Scenario>,
     seed: u64,
     policy: PolicyName,
     duration: Option<f64>,
-) -> Result<(String, Digest)> {
+) -> Result<Simulated> {
     if let Some(d) = duration {
         anyhow::ensure!(
             d.is_finite() && d > 0.0,
@@ -87,16 +111,48 @@ pub fn trajectory(
             )?;
         }
     }
-    Ok((csv, digest))
+    Ok(Simulated {
+        csv,
+        digest,
+        world,
+        policy: policy.name(),
+    })
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let cfg = load_config(args.config.as_ref())?;
+    let mut cfg = load_config(args.config.as_ref())?;
+    if let Some(d) = args.demand {
+        cfg = with_demand(&cfg, d);
+    }
     let policy = args.driver.load()?;
-    let (csv, digest) = trajectory(&cfg, args.scenario, args.seed, policy, args.duration)?;
-    write_atomic(&args.out, csv.as_bytes())?;
+    let name = policy;
+    let done = trajectory(&cfg, args.scenario, args.seed, policy, args.duration)?;
+    write_atomic(&args.out, done.csv.as_bytes())?;
     if args.digest {
-        println!("{}", digest.hex());
+        println!("{}", done.digest.hex());
+    }
+    if args.metrics {
+        let (Some(scenario), Some(run)) = (args.scenario, done.world.ego_run()) else {
+            anyhow::bail!("--metrics needs a --scenario whose ego entered the road");
+        };
+        let sweep = if args.demand.is_some() {
+            Sweep::Stress
+        } else {
+            Sweep::Grid
+        };
+        let record = RunRecord {
+            job: Job {
+                scenario,
+                policy: name,
+                seed: args.seed,
+                demand: args.demand,
+                sweep,
+            },
+            policy: done.policy,
+            metrics: run.metrics(),
+            entry_delay_s: done.world.ego_entry_delay() as f64 * ecodrive_core::world::DT,
+        };
+        println!("{HEADER}\n{}", row(&record));
     }
     Ok(())
 }

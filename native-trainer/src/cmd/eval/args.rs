@@ -57,10 +57,13 @@ pub struct ScenarioList(pub Vec<Scenario>);
 impl FromStr for ScenarioList {
     type Err = anyhow::Error;
 
-    /// `all` (the paper's grid, C-major) or a comma list of names such as `C0S10,C30S20`.
+    /// `all` (the paper's grid, C-major), `none`, or a comma list of names such as
+    /// `C0S10,C30S20`.
     fn from_str(text: &str) -> Result<Self> {
-        if text.trim() == "all" {
-            return Ok(ScenarioList(Scenario::grid()));
+        match text.trim() {
+            "all" => return Ok(ScenarioList(Scenario::grid())),
+            "none" => return Ok(ScenarioList(Vec::new())),
+            _ => {}
         }
         let list = text
             .split(',')

@@ -1,11 +1,14 @@
 //! `ecodrive eval`: the paper's experiment. Every (scenario, policy, seed) is one episode;
-//! the episodes run on all cores, then `runs.csv`, `summary.md` and the PNG plots are
-//! written into the output folder.
+//! with `--stress N`, N random entries and demands per policy are run beside the grid. The
+//! episodes run on all cores, then `runs.csv`, `summary.md` (with every unsafe or
+//! incomplete run and the command that reruns it) and the PNG plots are written into the
+//! output folder.
 
 mod args;
 mod plots;
 mod report;
 mod runs;
+mod stress;
 mod summary;
 
 use std::path::PathBuf;
@@ -14,11 +17,11 @@ use anyhow::{Context, Result};
 use ecodrive_core::Scenario;
 
 pub use args::{ScenarioList, Seeds};
+pub(crate) use runs::{HEADER, Job, RunRecord, Sweep, row};
 
 use crate::cmd::policies::{PolicyName, prepare_weights};
 use crate::cmd::simulate::load_config;
 use crate::io::write_atomic;
-use runs::{Job, RunRecord};
 use summary::Summary;
 
 #[derive(clap::Args)]
@@ -27,7 +30,8 @@ pub struct Args {
     /// order idm, graph, hrl (improvements vs IDM, as in the paper).
     #[arg(long, value_enum, value_delimiter = ',', required = true)]
     policies: Vec<PolicyName>,
-    /// `all` (the paper's 30-scenario grid) or a comma list such as C0S10,C30S20.
+    /// `all` (the paper's 30-scenario grid), `none` (only a --stress sweep) or a comma
+    /// list such as C0S10,C30S20.
     #[arg(long, default_value = "all")]
     scenarios: ScenarioList,
     /// Traffic seeds: an inclusive range `1..10` or a comma list `1,4,7`.
@@ -46,6 +50,8 @@ pub struct Args {
     /// or the folder holding both.
     #[arg(long)]
     weights: Option<PathBuf>,
+    #[command(flatten)]
+    stress: stress::StressArgs,
     /// Output folder for runs.csv, summary.md and the plots.
     #[arg(long)]
     out: PathBuf,
@@ -57,26 +63,74 @@ pub fn run(args: Args) -> Result<()> {
     prepare_weights(policies.contains(&PolicyName::Hrl), args.weights.as_deref())?;
     let scenarios = args.scenarios.0;
     let seeds = args.seeds.0;
-    let jobs: Vec<Job> = scenarios
+    let mut jobs: Vec<Job> = scenarios
         .iter()
         .flat_map(|&scenario| {
             let seeds = &seeds;
             policies.iter().flat_map(move |&policy| {
-                seeds.iter().map(move |&seed| Job {
-                    scenario,
-                    policy,
-                    seed,
-                })
+                seeds
+                    .iter()
+                    .map(move |&seed| Job::grid(scenario, policy, seed))
             })
         })
         .collect();
+    jobs.extend(stress::jobs(&args.stress, &policies));
+    anyhow::ensure!(
+        !jobs.is_empty(),
+        "nothing to run: --scenarios none needs --stress N"
+    );
+    let started = std::time::Instant::now();
     let records: Vec<RunRecord> = runs::run_all(&cfg, &jobs)?;
+    let seconds = started.elapsed().as_secs_f64();
     write_atomic(&args.out.join("runs.csv"), runs::csv(&records).as_bytes())?;
 
-    let summary = Summary::new(&records);
-    let markdown = report::markdown(&summary, &scenarios, args.regen_report);
+    let (grid, swept): (Vec<RunRecord>, Vec<RunRecord>) = records
+        .iter()
+        .cloned()
+        .partition(|r| r.job.sweep == Sweep::Grid);
+    let summary = Summary::new(&grid);
+    let mut markdown = if grid.is_empty() {
+        String::from("# ecodrive eval: summary\n")
+    } else {
+        report::markdown(&summary, &scenarios, args.regen_report)
+    };
+    let config = args.config.as_ref().map(|p| p.display().to_string());
+    let stress_totals = summary::totals(&swept);
+    if !swept.is_empty() {
+        let (lo, hi) = (args.stress.stress_demand.0, args.stress.stress_demand.1);
+        markdown += &format!(
+            "\n## Stress sweep\n\n{} random runs per policy (--stress-seed {}): entry cycle \
+             second uniform in [0, 64), entry speed uniform in [10, 50] km/h, demand uniform in \
+             [{lo}, {hi}] veh/h in every lane, a traffic seed each.\n\n",
+            args.stress.stress, args.stress.stress_seed
+        );
+        markdown += &report::totals_table(&stress_totals);
+    }
+    markdown += "\n## Unsafe or incomplete runs\n\n";
+    markdown += &stress::troubles(&records, config.as_deref());
     write_atomic(&args.out.join("summary.md"), markdown.as_bytes())?;
 
+    println!(
+        "{} runs ({} grid, {} stress) in {seconds:.1} s -> {}",
+        records.len(),
+        grid.len(),
+        swept.len(),
+        args.out.display()
+    );
+    if !grid.is_empty() {
+        print!("{}", report::totals(&summary));
+    }
+    if !swept.is_empty() {
+        println!("stress sweep:");
+        print!("{}", report::totals_table(&stress_totals));
+    }
+    println!(
+        "{} unsafe or incomplete runs (listed in summary.md)",
+        stress::trouble_count(&records)
+    );
+    if grid.is_empty() {
+        return Ok(());
+    }
     let mut pngs = plots::heatmaps(&summary, &scenarios, &args.out)?;
     let first_seed = *seeds.first().context("no seeds")?;
     for &scenario in &dedup(&args.diagrams) {
@@ -86,15 +140,6 @@ pub fn run(args: Args) -> Result<()> {
             &cfg, drawn, scenario, first_seed, &args.out,
         )?);
     }
-    println!(
-        "{} runs ({} scenarios x {} policies x {} seeds) -> {}",
-        records.len(),
-        scenarios.len(),
-        policies.len(),
-        seeds.len(),
-        args.out.display()
-    );
-    print!("{}", report::totals(&summary));
     for p in pngs {
         println!("wrote {}", p.display());
     }

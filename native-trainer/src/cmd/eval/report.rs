@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 
 use ecodrive_core::Scenario;
 
-use super::summary::{Metric, Summary, axes, improvement, label};
+use super::summary::{Metric, Summary, Totals, axes, improvement, label};
 use crate::paper::{self, AVERAGES, Method};
 
 /// The whole report. `regen` adds the energy tables in the regen accounting.
@@ -45,6 +45,11 @@ pub fn markdown(s: &Summary, scenarios: &[Scenario], regen: bool) -> String {
 
 /// The totals table alone (also printed at the end of a run).
 pub fn totals(s: &Summary) -> String {
+    totals_table(&s.totals)
+}
+
+/// Counts and means per policy, one row each.
+pub fn totals_table(totals: &[Totals]) -> String {
     let header = [
         "Method",
         "Runs",
@@ -57,8 +62,7 @@ pub fn totals(s: &Summary) -> String {
         "Energy regen (kJ)",
         "Travel time (s)",
     ];
-    let rows = s
-        .totals
+    let rows = totals
         .iter()
         .map(|t| {
             let per_run = |x: f64| x / t.runs.max(1) as f64;

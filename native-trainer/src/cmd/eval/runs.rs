@@ -1,17 +1,38 @@
 //! The evaluation's episodes: one per (scenario, policy, seed), run in parallel, and the
 //! ego trajectories behind the diagrams.
 
-use std::fmt::Write as _;
+use std::borrow::Cow;
+use std::collections::HashMap;
 
 use anyhow::Result;
+use ecodrive_core::baselines::GraphPolicy;
 use ecodrive_core::policy::run_episode;
-use ecodrive_core::world::{DT, Phase, RunMetrics, World};
-use ecodrive_core::{Scenario, WorldConfig};
+use ecodrive_core::world::{DT, EgoCommand, Phase, RunMetrics, World};
+use ecodrive_core::{Policy, Scenario, WorldConfig};
 use indicatif::{ProgressBar, ProgressState, ProgressStyle};
 use rayon::prelude::*;
 
 use crate::cmd::policies::{PolicyName, make_policy, seeded};
+use crate::cmd::simulate::with_demand;
 use crate::plot::{PhaseSpan, Trace};
+
+/// Which part of an evaluation a run belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sweep {
+    /// The scenario grid (`--scenarios`) x `--seeds`.
+    Grid,
+    /// The random entries and demands of `--stress`.
+    Stress,
+}
+
+impl Sweep {
+    pub fn name(self) -> &'static str {
+        match self {
+            Sweep::Grid => "grid",
+            Sweep::Stress => "stress",
+        }
+    }
+}
 
 /// One episode to run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -19,6 +40,22 @@ pub struct Job {
     pub scenario: Scenario,
     pub policy: PolicyName,
     pub seed: u64,
+    /// Arrivals in every lane, veh/h; None keeps the configuration's demand.
+    pub demand: Option<f64>,
+    pub sweep: Sweep,
+}
+
+impl Job {
+    /// A run of the grid with the configuration's demand.
+    pub fn grid(scenario: Scenario, policy: PolicyName, seed: u64) -> Self {
+        Self {
+            scenario,
+            policy,
+            seed,
+            demand: None,
+            sweep: Sweep::Grid,
+        }
+    }
 }
 
 /// One finished episode.
@@ -28,16 +65,26 @@ pub struct RunRecord {
     /// The policy's own short name (`idm`, `graph`, ...), as in tables and files.
     pub policy: &'static str,
     pub metrics: RunMetrics,
+    /// How long the ego's entry waited for a safe gap, s.
+    pub entry_delay_s: f64,
 }
 
-/// Runs one episode, handing every world state after a step to `observe`.
-fn episode(
-    cfg: &WorldConfig,
+/// The configuration of one job: `cfg` with the job's demand, if it has one.
+fn job_config<'a>(cfg: &'a WorldConfig, job: &Job) -> Cow<'a, WorldConfig> {
+    match job.demand {
+        Some(d) => Cow::Owned(with_demand(cfg, d)),
+        None => Cow::Borrowed(cfg),
+    }
+}
+
+/// Drives `world` (at any step before or at the ego's entry) to the end of the ego's run,
+/// handing every state after a step to `observe`.
+fn finish(
+    mut world: World,
     job: &Job,
+    mut policy: Box<dyn Policy>,
     observe: impl FnMut(&World),
 ) -> Result<(RunRecord, World)> {
-    let mut world = World::new(cfg, Some(job.scenario.entry()), &mut seeded(job.seed))?;
-    let mut policy = make_policy(job.policy, cfg)?;
     run_episode(&mut world, policy.as_mut(), observe);
     let run = world.ego_run().ok_or_else(|| {
         anyhow::anyhow!(
@@ -50,12 +97,75 @@ fn episode(
         job: *job,
         policy: policy.name(),
         metrics: run.metrics(),
+        entry_delay_s: world.ego_entry_delay() as f64 * DT,
     };
     Ok((record, world))
 }
 
+/// Runs one episode from a fresh world, handing every world state after a step to
+/// `observe`.
+fn episode(
+    cfg: &WorldConfig,
+    job: &Job,
+    observe: impl FnMut(&World),
+) -> Result<(RunRecord, World)> {
+    let cfg = job_config(cfg, job);
+    let world = World::new(&cfg, Some(job.scenario.entry()), &mut seeded(job.seed))?;
+    finish(world, job, make_policy(job.policy, &cfg)?, observe)
+}
+
+/// Fresh policies for runs: GBTPA's planner tables (which depend on the road, the ego and
+/// the signal, not on the traffic) are built once and cloned.
+struct Drivers {
+    graph: Option<GraphPolicy>,
+}
+
+impl Drivers {
+    fn new(cfg: &WorldConfig, jobs: &[Job]) -> Result<Self> {
+        let graph = jobs.iter().any(|j| j.policy == PolicyName::Graph);
+        Ok(Self {
+            graph: graph.then(|| GraphPolicy::new(cfg)).transpose()?,
+        })
+    }
+
+    fn make(&self, name: PolicyName, cfg: &WorldConfig) -> Result<Box<dyn Policy>> {
+        match (name, &self.graph) {
+            (PolicyName::Graph, Some(g)) => Ok(Box::new(g.clone())),
+            _ => make_policy(name, cfg),
+        }
+    }
+}
+
+/// Indices of the jobs that share a warm-up (same scenario, seed and demand), each group in
+/// the order of `jobs`.
+fn warm_up_groups(jobs: &[Job]) -> Vec<Vec<usize>> {
+    let key = |j: &Job| {
+        let s = j.scenario;
+        let demand = j.demand.map(f64::to_bits);
+        (
+            s.cycle_second.to_bits(),
+            s.speed_kph.to_bits(),
+            j.seed,
+            demand,
+        )
+    };
+    let mut index: HashMap<_, usize> = HashMap::new();
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (i, job) in jobs.iter().enumerate() {
+        let g = *index.entry(key(job)).or_insert_with(|| {
+            groups.push(Vec::new());
+            groups.len() - 1
+        });
+        groups[g].push(i);
+    }
+    groups
+}
+
 /// Runs every job on all cores, with a progress bar on stderr (hidden when stderr is not a
-/// terminal). The records come back in the order of `jobs`.
+/// terminal). Jobs that differ only in the policy share one warm-up: the world is simulated
+/// to the ego's entry once and cloned for each policy (before the entry no policy acts, so
+/// each run is bit for bit the one a fresh world gives). The records come back in the order
+/// of `jobs`.
 pub fn run_all(cfg: &WorldConfig, jobs: &[Job]) -> Result<Vec<RunRecord>> {
     let bar = ProgressBar::new(jobs.len() as u64);
     bar.set_style(
@@ -67,44 +177,74 @@ pub fn run_all(cfg: &WorldConfig, jobs: &[Job]) -> Result<Vec<RunRecord>> {
         })
         .progress_chars("=> "),
     );
-    let records = jobs
+    let drivers = Drivers::new(cfg, jobs)?;
+    let groups = warm_up_groups(jobs);
+    let done = groups
         .par_iter()
-        .map(|job| {
-            let out = episode(cfg, job, |_| {}).map(|(record, _)| record);
-            bar.inc(1);
-            out
+        .map(|group| {
+            let first = &jobs[group[0]];
+            let cfg = job_config(cfg, first);
+            let mut world =
+                World::new(&cfg, Some(first.scenario.entry()), &mut seeded(first.seed))?;
+            let entry = world.ego_entry_step().unwrap_or(0);
+            while world.step_count() < entry {
+                world.step(&EgoCommand::default());
+            }
+            group
+                .iter()
+                .map(|&i| {
+                    let job = &jobs[i];
+                    let policy = drivers.make(job.policy, &cfg)?;
+                    let (record, _) = finish(world.clone(), job, policy, |_| {})?;
+                    bar.inc(1);
+                    Ok((i, record))
+                })
+                .collect::<Result<Vec<_>>>()
         })
         .collect::<Result<Vec<_>>>();
     bar.finish();
-    records
+    let mut records: Vec<(usize, RunRecord)> = done?.into_iter().flatten().collect();
+    records.sort_by_key(|(i, _)| *i);
+    Ok(records.into_iter().map(|(_, r)| r).collect())
+}
+
+/// The header of `runs.csv`.
+pub const HEADER: &str = "policy,scenario,entry_s,speed_kph,seed,energy_kj,energy_regen_kj,\
+                          travel_time_s,stops,lane_changes,collisions,red_light_violations,\
+                          completed,sweep,demand_veh_h,entry_delay_s";
+
+/// One run's row of `runs.csv` (no newline). The scenario, seed, policy and demand are all
+/// `ecodrive simulate` needs to rerun it.
+pub fn row(r: &RunRecord) -> String {
+    let (s, m) = (r.job.scenario, &r.metrics);
+    format!(
+        "{},{},{},{},{},{:.4},{:.4},{:.3},{},{},{},{},{},{},{},{:.2}",
+        r.policy,
+        s,
+        s.cycle_second,
+        s.speed_kph,
+        r.job.seed,
+        m.energy_kj,
+        m.energy_regen_kj,
+        m.travel_time_s,
+        m.stops,
+        m.lane_changes,
+        m.collisions,
+        m.red_light_violations,
+        m.completed,
+        r.job.sweep.name(),
+        // Empty: the configuration's demand.
+        r.job.demand.map_or(String::new(), |d| d.to_string()),
+        r.entry_delay_s
+    )
 }
 
 /// `runs.csv`: one row per run.
 pub fn csv(records: &[RunRecord]) -> String {
-    let mut out = String::from(
-        "policy,scenario,entry_s,speed_kph,seed,energy_kj,energy_regen_kj,travel_time_s,\
-         stops,lane_changes,collisions,red_light_violations,completed\n",
-    );
+    let mut out = format!("{HEADER}\n");
     for r in records {
-        let (s, m) = (r.job.scenario, &r.metrics);
-        // Writing into a String cannot fail.
-        let _ = writeln!(
-            out,
-            "{},{},{},{},{},{:.4},{:.4},{:.3},{},{},{},{},{}",
-            r.policy,
-            s,
-            s.cycle_second,
-            s.speed_kph,
-            r.job.seed,
-            m.energy_kj,
-            m.energy_regen_kj,
-            m.travel_time_s,
-            m.stops,
-            m.lane_changes,
-            m.collisions,
-            m.red_light_violations,
-            m.completed
-        );
+        out += &row(r);
+        out.push('\n');
     }
     out
 }
@@ -120,11 +260,7 @@ pub fn trajectories(
     let runs = policies
         .par_iter()
         .map(|&policy| {
-            let job = Job {
-                scenario,
-                policy,
-                seed,
-            };
+            let job = Job::grid(scenario, policy, seed);
             let entry = scenario.entry();
             let mut points = vec![(0.0, 0.0, entry.speed)];
             let (record, world) = episode(cfg, &job, |w| {

@@ -70,28 +70,42 @@ pub struct Summary {
     pub seeds: usize,
 }
 
+/// Counts and sums over every run, per policy in the order they first appear.
+pub fn totals(records: &[RunRecord]) -> Vec<Totals> {
+    let mut totals: Vec<Totals> = Vec::new();
+    for r in records {
+        let i = match totals.iter().position(|t| t.policy == r.policy) {
+            Some(i) => i,
+            None => {
+                totals.push(Totals {
+                    policy: r.policy,
+                    ..Totals::default()
+                });
+                totals.len() - 1
+            }
+        };
+        let (t, m) = (&mut totals[i], &r.metrics);
+        t.runs += 1;
+        t.completed += usize::from(m.completed);
+        t.collisions += u64::from(m.collisions);
+        t.red_light_entries += u64::from(m.red_light_violations);
+        t.stops += u64::from(m.stops);
+        t.lane_changes += u64::from(m.lane_changes);
+        for metric in Metric::ALL {
+            t.sums[metric.index()] += metric.of(m);
+        }
+    }
+    totals
+}
+
 impl Summary {
     pub fn new(records: &[RunRecord]) -> Self {
-        let mut policies: Vec<&'static str> = Vec::new();
         let mut cells: Vec<Cell> = Vec::new();
-        let mut totals: Vec<Totals> = Vec::new();
         let mut seeds: Vec<u64> = Vec::new();
         for r in records {
-            let pi = match policies.iter().position(|&p| p == r.policy) {
-                Some(i) => i,
-                None => {
-                    policies.push(r.policy);
-                    totals.push(Totals {
-                        policy: r.policy,
-                        ..Totals::default()
-                    });
-                    policies.len() - 1
-                }
-            };
             if !seeds.contains(&r.job.seed) {
                 seeds.push(r.job.seed);
             }
-            let m = &r.metrics;
             let idx = cells
                 .iter()
                 .position(|c| c.policy == r.policy && c.scenario == r.job.scenario);
@@ -109,20 +123,13 @@ impl Summary {
                 }
             };
             cell.runs += 1;
-            let t = &mut totals[pi];
-            t.runs += 1;
-            t.completed += usize::from(m.completed);
-            t.collisions += u64::from(m.collisions);
-            t.red_light_entries += u64::from(m.red_light_violations);
-            t.stops += u64::from(m.stops);
-            t.lane_changes += u64::from(m.lane_changes);
             for metric in Metric::ALL {
-                cell.sums[metric.index()] += metric.of(m);
-                t.sums[metric.index()] += metric.of(m);
+                cell.sums[metric.index()] += metric.of(&r.metrics);
             }
         }
+        let totals = totals(records);
         Self {
-            policies,
+            policies: totals.iter().map(|t| t.policy).collect(),
             cells,
             totals,
             seeds: seeds.len(),
@@ -204,12 +211,9 @@ mod tests {
 
     fn record(policy: &'static str, scenario: Scenario, seed: u64, e: f64, t: f64) -> RunRecord {
         RunRecord {
-            job: Job {
-                scenario,
-                policy: PolicyName::Idm,
-                seed,
-            },
+            job: Job::grid(scenario, PolicyName::Idm, seed),
             policy,
+            entry_delay_s: 0.0,
             metrics: RunMetrics {
                 energy_kj: e,
                 energy_regen_kj: e / 2.0,

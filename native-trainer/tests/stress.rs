@@ -1,0 +1,140 @@
+//! End-to-end: `ecodrive eval --stress` through the built binary. Random entries and
+//! demands for every policy, each row of runs.csv enough for `ecodrive simulate` to rerun
+//! that run alone with the same result, and a summary that lists every unsafe or
+//! incomplete run.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+fn out_dir(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("stress-{name}"));
+    std::fs::remove_dir_all(&dir).ok();
+    dir
+}
+
+#[test]
+fn a_stress_sweep_lists_its_runs_so_that_each_reruns_alone() {
+    let out = out_dir("sweep");
+    let run = common::ecodrive(
+        "eval",
+        &[
+            "--policies",
+            "idm,graph",
+            "--scenarios",
+            "C30S20",
+            "--seeds",
+            "1",
+            "--stress",
+            "5",
+            "--stress-seed",
+            "11",
+            "--stress-demand",
+            "300..900",
+            "--diagrams",
+            "C30S20",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(stdout.contains("12 runs (2 grid, 10 stress)"), "{stdout}");
+
+    let csv = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap();
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 12);
+    let stress: Vec<&str> = rows
+        .iter()
+        .copied()
+        .filter(|r| r.split(',').nth(13) == Some("stress"))
+        .collect();
+    assert_eq!(stress.len(), 10);
+    for r in &stress {
+        let f: Vec<&str> = r.split(',').collect();
+        let (c, s): (f64, f64) = (f[2].parse().unwrap(), f[3].parse().unwrap());
+        let demand: f64 = f[14].parse().unwrap();
+        assert!(
+            (0.0..64.0).contains(&c) && (10.0..=50.0).contains(&s),
+            "{r}"
+        );
+        assert!((300.0..=900.0).contains(&demand), "{r}");
+    }
+
+    // Every stress run of one policy reruns alone to the same row.
+    for r in stress.iter().filter(|r| r.starts_with("graph,")) {
+        let f: Vec<&str> = r.split(',').collect();
+        let traj = out.join("rerun.csv");
+        let again = common::ecodrive(
+            "simulate",
+            &[
+                "--scenario",
+                f[1],
+                "--seed",
+                f[4],
+                "--policy",
+                f[0],
+                "--demand",
+                f[14],
+                "--metrics",
+                "--out",
+                traj.to_str().unwrap(),
+            ],
+        );
+        let printed = String::from_utf8_lossy(&again.stdout);
+        assert!(
+            again.status.success(),
+            "{}",
+            String::from_utf8_lossy(&again.stderr)
+        );
+        assert_eq!(printed.lines().collect::<Vec<_>>(), [header, r]);
+    }
+
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    for part in [
+        "## Stress sweep",
+        "5 random runs per policy (--stress-seed 11)",
+        "## Unsafe or incomplete runs",
+        "## Energy (kJ",
+    ] {
+        assert!(summary.contains(part), "summary lacks {part:?}:\n{summary}");
+    }
+    // Each listed run carries the command that reruns it.
+    let listed = summary
+        .lines()
+        .filter(|l| l.starts_with("- "))
+        .collect::<Vec<_>>();
+    assert!(
+        listed
+            .iter()
+            .all(|l| l.contains("`ecodrive simulate --scenario"))
+    );
+}
+
+#[test]
+fn a_stress_sweep_alone_needs_runs_and_a_valid_range() {
+    let out = out_dir("bad");
+    let out = out.to_str().unwrap();
+    for (args, says) in [
+        (vec!["--scenarios", "none"], "needs --stress N"),
+        (
+            vec!["--stress", "2", "--stress-demand", "900..100"],
+            "is empty",
+        ),
+        (vec!["--stress", "2", "--stress-demand", "x"], "low..high"),
+    ] {
+        let mut all = vec!["--policies", "idm"];
+        all.extend(args.iter().copied());
+        all.extend(["--out", out]);
+        let run = common::ecodrive("eval", &all);
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(!run.status.success(), "{args:?} succeeded");
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+    }
+}
