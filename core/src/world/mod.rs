@@ -252,7 +252,7 @@ impl World {
         self.compute_accelerations(cmd);
         self.integrate_all(spat.phase);
         self.step += 1;
-        self.vehicles.sort_by(|a, b| b.x.total_cmp(&a.x));
+        resort(&mut self.vehicles);
         self.count_collisions();
         self.remove_exited();
     }
@@ -549,6 +549,19 @@ impl World {
             return;
         }
         self.vehicles.drain(..gone);
+    }
+}
+
+/// Restores the front-most-first order after a step. Vehicles seldom pass one another in
+/// a step, so an insertion sort is linear here (a general sort took 9 % of a congested
+/// sweep); being stable, it gives the order any stable sort by x would.
+fn resort(vehicles: &mut [Vehicle]) {
+    for i in 1..vehicles.len() {
+        let mut j = i;
+        while j > 0 && vehicles[j - 1].x.total_cmp(&vehicles[j].x).is_lt() {
+            vehicles.swap(j - 1, j);
+            j -= 1;
+        }
     }
 }
 
