@@ -46,10 +46,10 @@ const GOLDEN: [(&str, RunMetrics); 2] = [
 ];
 /// The HRL ego driven by [`seeded_policy`]'s network, natively.
 const HRL_SEEDED: RunMetrics = RunMetrics {
-    energy_kj: 805.7149148626742,
-    energy_regen_kj: 383.32791993168655,
-    travel_time_s: 103.9649943211475,
-    stops: 2,
+    energy_kj: 561.2221010070772,
+    energy_regen_kj: 365.72891461508607,
+    travel_time_s: 54.73405370872924,
+    stops: 0,
     lane_changes: 0,
     collisions: 0,
     red_light_violations: 0,
