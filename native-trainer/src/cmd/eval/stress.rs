@@ -165,6 +165,59 @@ mod tests {
     }
 
     #[test]
+    fn every_unsafe_or_incomplete_run_is_listed_with_its_rerun_command() {
+        use ecodrive_core::world::RunMetrics;
+        let metrics = RunMetrics {
+            energy_kj: 1.0,
+            energy_regen_kj: 1.0,
+            travel_time_s: 14.48,
+            stops: 0,
+            lane_changes: 0,
+            collisions: 0,
+            red_light_violations: 0,
+            completed: true,
+        };
+        let record = |collisions, completed, demand| RunRecord {
+            job: Job {
+                scenario: Scenario::new(12.34, 40.5),
+                policy: PolicyName::Graph,
+                seed: 20127,
+                demand,
+                sweep: Sweep::Stress,
+            },
+            policy: "graph",
+            metrics: RunMetrics {
+                collisions,
+                completed,
+                ..metrics
+            },
+            entry_delay_s: 0.0,
+        };
+        let records = [
+            record(0, true, Some(480.0)),
+            record(1, false, Some(480.0)),
+            record(0, false, None),
+        ];
+        assert_eq!(trouble_count(&records), 2);
+        let listed = troubles(&records, Some("my.toml"));
+        let lines: Vec<&str> = listed.lines().collect();
+        assert_eq!(lines.len(), 2, "{listed}");
+        assert!(
+            lines[0].contains("1 collision(s), not completed"),
+            "{listed}"
+        );
+        assert!(
+            lines[0].contains(
+                "`ecodrive simulate --scenario C12.34S40.5 --seed 20127 --policy graph \
+                 --demand 480 --config my.toml --out run.csv`"
+            ),
+            "{listed}"
+        );
+        assert!(!lines[1].contains("--demand"), "{listed}");
+        assert!(troubles(&records[..1], None).starts_with("None"));
+    }
+
+    #[test]
     fn draws_are_in_range_shared_by_policies_and_name_themselves_exactly() {
         let args = StressArgs {
             stress: 200,
