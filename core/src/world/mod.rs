@@ -5,6 +5,8 @@
 //! randomness was drawn from the caller's RNG when the world was made.
 
 mod ego_run;
+mod gaps;
+mod neighbours;
 mod signal;
 mod traffic;
 mod vehicle;
@@ -12,9 +14,11 @@ mod vehicle;
 use rand::Rng;
 
 pub use ego_run::{EgoCommand, EgoRun, EgoStatus, RunMetrics};
+pub use gaps::{Approaching, entry_acceptable, gaps_in_lane, lane_change_acceptable};
+pub use neighbours::{Lanes, Neighbours, Place, nearest_ahead, nearest_behind, neighbours};
 pub use signal::{Phase, Signal, Spat};
 pub use traffic::{Arrival, LaneArrivals, Side, lane_change_draw};
-pub use vehicle::{Idm, Kind, SignalCommit, Vehicle, VehicleType, integrate};
+pub use vehicle::{Idm, Kind, Placement, SignalCommit, Vehicle, VehicleType, integrate};
 
 use crate::config::{RoadConfig, WorldConfig};
 use crate::error::{Error, Result};
@@ -49,7 +53,11 @@ pub struct World {
     vehicles: Vec<Vehicle>,
     arrivals: Vec<LaneArrivals>,
     next_id: u32,
+    /// The step at which the ego enters next (moved on while its entry gap is refused) and
+    /// its entry speed.
     ego_entry: Option<(u64, f64)>,
+    /// The step the ego was scheduled to enter at.
+    ego_scheduled: u64,
     ego: Option<EgoRun>,
     /// Overlapping pairs (ids) seen at the end of the last step, to count each collision once.
     overlaps: Vec<(u32, u32)>,
@@ -105,20 +113,17 @@ impl World {
             let t =
                 VehicleType::parse(&init.kind).ok_or_else(|| Error::Config(init.kind.clone()))?;
             let r_lat = cfg.vehicles.all()[t.index()].r_lat;
-            vehicles.push(Vehicle {
-                id: next_id,
-                kind: Kind::Background(t),
-                idm: types[t.index()],
-                r_lat: if init.lane_changes { r_lat } else { 0.0 },
-                x: init.x,
-                y: lane_width * (init.lane as f64 + 0.5),
-                v: init.v,
-                a: 0.0,
+            let r_lat = if init.lane_changes { r_lat } else { 0.0 };
+            let at = Placement {
                 lane: init.lane,
-                target: None,
-                commit: SignalCommit::Undecided,
-                seed: rng.next_u64(),
-            });
+                x: init.x,
+                v: init.v,
+            };
+            let (kind, idm) = (Kind::Background(t), types[t.index()]);
+            let seed = rng.next_u64();
+            vehicles.push(Vehicle::new(
+                next_id, kind, idm, r_lat, seed, at, lane_width,
+            ));
             next_id += 1;
         }
         vehicles.sort_by(|a, b| b.x.total_cmp(&a.x));
@@ -130,6 +135,7 @@ impl World {
             arrivals,
             next_id,
             ego_entry: ego.map(|e| (warmup_steps, e.speed)),
+            ego_scheduled: warmup_steps,
             ego: None,
             overlaps: Vec::new(),
             collisions: 0,
@@ -179,9 +185,15 @@ impl World {
     pub fn ego_run(&self) -> Option<&EgoRun> {
         self.ego.as_ref()
     }
-    /// World step at which the ego enters, if any.
+    /// World step at which the ego enters, if any: the scheduled one until its entry gap
+    /// is refused ([`entry_acceptable`]), then the next step it tries.
     pub fn ego_entry_step(&self) -> Option<u64> {
         self.ego_entry.map(|(s, _)| s)
+    }
+    /// Physics steps the ego's entry waited for a safe gap (0 before its entry is due).
+    pub fn ego_entry_delay(&self) -> u64 {
+        self.ego_entry
+            .map_or(0, |(s, _)| s.saturating_sub(self.ego_scheduled))
     }
     /// Collisions between any two vehicles so far (each overlap counted once).
     pub fn collisions(&self) -> u64 {
@@ -218,13 +230,10 @@ impl World {
     pub fn leader_of(&self, i: usize) -> Option<(f64, f64, usize)> {
         let me = &self.vehicles[i];
         let len = self.cfg.road.vehicle_length;
-        // Vehicles are sorted front-most first, so the nearest ahead is the last one before i.
-        self.vehicles[..i]
-            .iter()
-            .enumerate()
-            .rev()
-            .find(|(_, o)| o.in_lane(me.lane) || me.target.is_some_and(|t| o.in_lane(t)))
-            .map(|(j, o)| (o.x - len - me.x, o.v, j))
+        nearest_ahead(&self.vehicles, Lanes::of(me), Place::Vehicle(i)).map(|j| {
+            let o = &self.vehicles[j];
+            (o.x - len - me.x, o.v, j)
+        })
     }
 
     /// Advances one physics step with the ego (if on the road) driven by `cmd`.
@@ -232,43 +241,86 @@ impl World {
         let t = self.time();
         self.spawn_ego();
         self.spawn_arrivals(t);
+        // The ego's change starts before the background's decisions, which then see it in
+        // its new lane: otherwise a car beside it could take the same lane in the same step.
+        self.start_ego_lane_change(cmd);
         if self.step.is_multiple_of(STEPS_PER_SECOND) {
             self.lane_change_decisions(self.step / STEPS_PER_SECOND);
         }
         let spat = self.spat();
         self.update_commits(spat.phase);
         self.compute_accelerations(cmd);
-        self.integrate_all(spat.phase, cmd);
+        self.integrate_all(spat.phase);
         self.step += 1;
-        self.vehicles.sort_by(|a, b| b.x.total_cmp(&a.x));
+        resort(&mut self.vehicles);
         self.count_collisions();
         self.remove_exited();
     }
 
+    /// Puts the ego on the road at its entry step if the gap ahead in its lane, vehicles
+    /// changing into it included, is safe at its entry speed; otherwise the entry waits a
+    /// step (its lane stays held). After waiting as long as the ego's time limit the entry
+    /// is refused: the run ends truncated without the ego on the road.
     fn spawn_ego(&mut self) {
         let Some((entry, speed)) = self.ego_entry else {
             return;
         };
-        if self.step != entry {
+        if self.step != entry || self.ego.is_some() {
             return;
         }
-        let lane = self.cfg.ego.lane;
-        let ego = Vehicle {
-            id: EGO_ID,
-            kind: Kind::Ego,
-            idm: self.ego_idm(),
-            r_lat: 0.0,
-            x: 0.0,
-            y: self.cfg.road.lane_width * (lane as f64 + 0.5),
-            v: speed,
-            a: 0.0,
+        let (lane, idm) = (self.cfg.ego.lane, self.ego_idm());
+        let len = self.cfg.road.vehicle_length;
+        if !entry_acceptable(&self.vehicles, lane, speed, &idm, len) {
+            let waited = (entry - self.ego_scheduled) as f64 * DT;
+            if waited < self.cfg.ego.time_limit - 1e-9 {
+                self.ego_entry = Some((entry + 1, speed));
+            } else {
+                let mut run = EgoRun::new(entry, speed, &self.cfg);
+                run.refuse();
+                self.ego = Some(run);
+            }
+            return;
+        }
+        let at = Placement {
             lane,
-            target: None,
-            commit: SignalCommit::Undecided,
-            seed: 0,
+            x: 0.0,
+            v: speed,
         };
+        let width = self.cfg.road.lane_width;
+        let ego = Vehicle::new(EGO_ID, Kind::Ego, idm, 0.0, 0, at, width);
         self.vehicles.push(ego);
         self.ego = Some(EgoRun::new(entry, speed, &self.cfg));
+    }
+
+    /// The ego as a follower in its lane before it enters (see [`Approaching`]).
+    fn approaching_ego(&self) -> Option<Approaching> {
+        let (entry, speed) = self.ego_entry?;
+        if self.ego.is_some() || self.step >= entry {
+            return None;
+        }
+        Some(Approaching {
+            lane: self.cfg.ego.lane,
+            x: -speed * (entry - self.step) as f64 * DT,
+            v: speed,
+            idm: self.ego_idm(),
+        })
+    }
+
+    /// Starts the lane change `cmd` asks for (none during one, or toward no lane).
+    fn start_ego_lane_change(&mut self, cmd: &EgoCommand) {
+        let lanes = self.cfg.road.lanes;
+        let Some(ego) = self.vehicles.iter_mut().find(|v| v.kind == Kind::Ego) else {
+            return;
+        };
+        if ego.target.is_none()
+            && let Some(side) = cmd.lane_change
+            && let Some(t) = side.of(ego.lane, lanes)
+        {
+            ego.target = Some(t);
+            if let Some(run) = self.ego.as_mut() {
+                run.lane_changes += 1;
+            }
+        }
     }
 
     /// True while arrivals in `lane` are held back for the ego's entry.
@@ -296,7 +348,8 @@ impl World {
             }
             let idm = self.types[next.kind.index()];
             // The rear-most vehicle occupying the lane is the one the arrival would follow.
-            let last = self.vehicles.iter().rev().find(|o| o.in_lane(lane));
+            let last = nearest_ahead(&self.vehicles, Lanes::one(lane), Place::At(0.0))
+                .map(|j| &self.vehicles[j]);
             let v = match last {
                 Some(o) if o.x - len < idm.s0 + margin => continue,
                 Some(o) if o.x - len <= range => idm.v_tar.min(o.v),
@@ -304,20 +357,11 @@ impl World {
             };
             self.arrivals[lane].pending.pop_front();
             let r_lat = self.cfg.vehicles.all()[next.kind.index()].r_lat;
-            self.vehicles.push(Vehicle {
-                id: self.next_id,
-                kind: Kind::Background(next.kind),
-                idm,
-                r_lat,
-                x: 0.0,
-                y: self.cfg.road.lane_width * (lane as f64 + 0.5),
-                v,
-                a: 0.0,
-                lane,
-                target: None,
-                commit: SignalCommit::Undecided,
-                seed: next.seed,
-            });
+            let (kind, at) = (Kind::Background(next.kind), Placement { lane, x: 0.0, v });
+            let width = self.cfg.road.lane_width;
+            let id = self.next_id;
+            self.vehicles
+                .push(Vehicle::new(id, kind, idm, r_lat, next.seed, at, width));
             self.next_id += 1;
         }
         // Arrivals enter at x = 0, behind everyone: the order stays sorted.
@@ -330,6 +374,7 @@ impl World {
         let road = &self.cfg.road;
         let (len, lanes) = (road.vehicle_length, road.lanes);
         let no_change_from = road.stop_line - road.no_change_zone;
+        let ego = self.approaching_ego();
         for i in 0..self.vehicles.len() {
             let me = &self.vehicles[i];
             if me.kind == Kind::Ego || me.target.is_some() || me.r_lat <= 0.0 {
@@ -343,7 +388,7 @@ impl World {
             else {
                 continue;
             };
-            if lane_change_acceptable(&self.vehicles, i, lane, len) {
+            if lane_change_acceptable(&self.vehicles, i, lane, len, ego) {
                 self.vehicles[i].target = Some(lane);
             }
         }
@@ -379,6 +424,11 @@ impl World {
                     (a, b) => a.or(b),
                 };
             }
+            // The sweep form of `nearest_ahead` (one pass instead of a search per vehicle).
+            debug_assert_eq!(
+                lead,
+                nearest_ahead(&self.vehicles, Lanes::of(me), Place::Vehicle(i))
+            );
             self.ahead[me.lane] = Some(i);
             if let Some(t) = me.target {
                 self.ahead[t] = Some(i);
@@ -417,24 +467,14 @@ impl World {
         a.min((self.cfg.road.speed_limit - ego.v) / DT)
     }
 
-    fn integrate_all(&mut self, phase: Phase, cmd: &EgoCommand) {
+    fn integrate_all(&mut self, phase: Phase) {
         let road = &self.cfg.road;
-        let (stop, lanes, lane_width) = (road.stop_line, road.lanes, road.lane_width);
+        let (stop, lane_width) = (road.stop_line, road.lane_width);
         let ego_lat = self.cfg.ego.lateral_speed;
         let bg_lat = self.cfg.traffic.lateral_speed;
         let mut ego_energy = None;
         for (i, veh) in self.vehicles.iter_mut().enumerate() {
             let is_ego = veh.kind == Kind::Ego;
-            if is_ego
-                && veh.target.is_none()
-                && let Some(side) = cmd.lane_change
-                && let Some(t) = side.of(veh.lane, lanes)
-            {
-                veh.target = Some(t);
-                if let Some(run) = self.ego.as_mut() {
-                    run.lane_changes += 1;
-                }
-            }
             let (x0, v0) = (veh.x, veh.v);
             let (x, v, a) = integrate(x0, v0, self.accel[i], DT);
             veh.x = x;
@@ -512,43 +552,17 @@ impl World {
     }
 }
 
-/// The smaller of the bumper gaps to the new leader and the new follower that vehicle `i`
-/// would have in `lane` (negative when it overlaps someone there).
-pub fn gaps_in_lane(vehicles: &[Vehicle], i: usize, lane: usize, len: f64) -> f64 {
-    let (ahead, behind) = neighbours_in_lane(vehicles, i, lane);
-    let me = &vehicles[i];
-    let ahead = ahead.map_or(f64::INFINITY, |o| o.x - len - me.x);
-    let behind = behind.map_or(f64::INFINITY, |o| me.x - len - o.x);
-    ahead.min(behind)
-}
-
-/// The nearest vehicles ahead of and behind vehicle `i` that occupy `lane`.
-fn neighbours_in_lane(
-    vehicles: &[Vehicle],
-    i: usize,
-    lane: usize,
-) -> (Option<&Vehicle>, Option<&Vehicle>) {
-    let leader = vehicles[..i].iter().rev().find(|o| o.in_lane(lane));
-    let follower = vehicles[i + 1..].iter().find(|o| o.in_lane(lane));
-    (leader, follower)
-}
-
-/// Gap acceptance of a background lane change: both new gaps at least s0 + 2 m (the spec),
-/// and neither the changer behind its new leader nor the new follower behind the changer
-/// needs more than its comfortable deceleration b to match speeds before closing the gap
-/// to 1 m. Without the second condition a car could cut in a few metres ahead of a much
-/// faster follower, a collision no follower braking at 5 m/s^2 can avoid.
-pub fn lane_change_acceptable(vehicles: &[Vehicle], i: usize, lane: usize, len: f64) -> bool {
-    const MARGIN: f64 = 1.0;
-    let me = &vehicles[i];
-    let min_gap = me.idm.s0 + 2.0;
-    // Closing at dv over a gap g needs dv^2 / (2 (g - margin)) of braking.
-    let fits = |gap: f64, dv: f64, b: f64| {
-        gap >= min_gap && (dv <= 0.0 || dv * dv <= 2.0 * b * (gap - MARGIN))
-    };
-    let (ahead, behind) = neighbours_in_lane(vehicles, i, lane);
-    ahead.is_none_or(|o| fits(o.x - len - me.x, me.v - o.v, me.idm.b))
-        && behind.is_none_or(|o| fits(me.x - len - o.x, o.v - me.v, o.idm.b))
+/// Restores the front-most-first order after a step. Vehicles seldom pass one another in
+/// a step, so an insertion sort is linear here (a general sort took 9 % of a congested
+/// sweep); being stable, it gives the order any stable sort by x would.
+fn resort(vehicles: &mut [Vehicle]) {
+    for i in 1..vehicles.len() {
+        let mut j = i;
+        while j > 0 && vehicles[j - 1].x.total_cmp(&vehicles[j].x).is_lt() {
+            vehicles.swap(j - 1, j);
+            j -= 1;
+        }
+    }
 }
 
 /// Signal obedience, shared by background vehicles and the rule-driven ego: on yellow, a
