@@ -221,7 +221,7 @@ impl Default for EgoConfig {
 #[serde(deny_unknown_fields)]
 pub struct InitialVehicle {
     /// One of A, B, C, D, F.
-    pub kind: String,
+    pub kind: crate::world::VehicleType,
     pub lane: usize,
     /// Front bumper position, m.
     pub x: f64,
@@ -377,13 +377,6 @@ impl WorldConfig {
         check("energy.aux_w", p.aux_w, 0.0, 1e5)?;
 
         for (i, v) in self.initial.iter().enumerate() {
-            crate::world::VehicleType::parse(&v.kind).ok_or_else(|| {
-                Error::range(
-                    format!("initial[{i}].kind"),
-                    &v.kind,
-                    "one of A, B, C, D, F",
-                )
-            })?;
             if v.lane >= r.lanes {
                 return Err(Error::range(
                     format!("initial[{i}].lane"),
@@ -440,12 +433,10 @@ mod tests {
         let cfg = WorldConfig::from_toml(ok).unwrap();
         assert_eq!(cfg.initial.len(), 1);
         assert!(!cfg.initial[0].lane_changes);
+        assert_eq!(cfg.initial[0].kind, crate::world::VehicleType::C);
+        // The kind is parsed with the file: a bad letter names itself and the choices.
         let bad = ok.replace("kind = \"C\"", "kind = \"Z\"");
-        assert!(
-            WorldConfig::from_toml(&bad)
-                .unwrap_err()
-                .to_string()
-                .contains("initial[0].kind")
-        );
+        let err = WorldConfig::from_toml(&bad).unwrap_err().to_string();
+        assert!(err.contains("`Z`") && err.contains("`F`"), "{err}");
     }
 }

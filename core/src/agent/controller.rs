@@ -11,7 +11,7 @@ use super::manager::{DecisionManager, Mode, rule_accel};
 use super::safety::{self, CancelReason, Overrides, SafetyParams, TargetGaps};
 use crate::baselines::idm::follow_guard;
 use crate::ego::sensors::{Perception, RADAR_RANGE};
-use crate::world::{EgoCommand, Side, World};
+use crate::world::{EgoCommand, Lanes, Place, Side, World, neighbours};
 
 /// What overrode the learned action, at which world step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -181,15 +181,13 @@ fn target_gaps(world: &World, side: Side) -> TargetGaps {
     };
     let len = road.vehicle_length;
     let within = |(gap, v): (f64, f64)| (gap <= RADAR_RANGE).then_some((gap, v));
+    let near = neighbours(vehicles, Lanes::one(lane), Place::Vehicle(i));
     TargetGaps {
-        lead: vehicles[..i]
-            .iter()
-            .rev()
-            .find(|o| o.in_lane(lane))
-            .and_then(|o| within((o.x - len - me.x, o.v))),
-        follow: vehicles[i + 1..]
-            .iter()
-            .find(|o| o.in_lane(lane))
-            .and_then(|o| within((me.x - len - o.x, o.v))),
+        lead: near
+            .ahead
+            .and_then(|k| within((vehicles[k].x - len - me.x, vehicles[k].v))),
+        follow: near
+            .behind
+            .and_then(|k| within((me.x - len - vehicles[k].x, vehicles[k].v))),
     }
 }

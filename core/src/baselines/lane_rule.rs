@@ -72,7 +72,7 @@ mod tests {
         let cars = std::iter::once(&(2, 4.5 + 4.0, 1.0)).chain(others);
         for &(lane, x, v) in cars {
             cfg.initial.push(InitialVehicle {
-                kind: "C".into(),
+                kind: crate::world::VehicleType::C,
                 lane,
                 x,
                 v,

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::WorldConfig;
 use crate::error::{Error, Result};
-use crate::world::{Kind, Phase, Vehicle, World};
+use crate::world::{Kind, Lanes, Phase, Place, Vehicle, World, neighbours};
 
 /// Radar range, m.
 pub const RADAR_RANGE: f64 = 100.0;
@@ -152,12 +152,12 @@ pub fn radar(world: &World, i: usize) -> Radar {
         let Some(l) = adjacent else {
             return (RADAR_RANGE, false);
         };
-        let d = world
-            .vehicles()
-            .iter()
-            .enumerate()
-            .filter(|&(j, o)| j != i && o.in_lane(l))
-            .map(|(_, o)| bumper_gap(me, o, len))
+        // The nearest vehicles ahead and behind in the list are the nearest in x.
+        let near = neighbours(world.vehicles(), Lanes::one(l), Place::Vehicle(i));
+        let d = [near.ahead, near.behind]
+            .into_iter()
+            .flatten()
+            .map(|j| bumper_gap(me, &world.vehicles()[j], len))
             .fold(RADAR_RANGE, f64::min);
         (d, true)
     };
@@ -241,7 +241,7 @@ mod tests {
         cfg.traffic.demand = vec![0.0; 5];
         for &(lane, x, v) in std::iter::once(&me).chain(others) {
             cfg.initial.push(InitialVehicle {
-                kind: "C".into(),
+                kind: crate::world::VehicleType::C,
                 lane,
                 x,
                 v,

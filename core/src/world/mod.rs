@@ -23,7 +23,8 @@ pub use vehicle::{Idm, Kind, Placement, SignalCommit, Vehicle, VehicleType, inte
 use crate::config::{RoadConfig, WorldConfig};
 use crate::error::{Error, Result};
 
-/// Physics step, s (50 Hz, the camera's rate).
+/// Physics step, s (50 Hz; the agent decides and its camera renders every
+/// `ego.decision_every`-th, 4 by default).
 pub const DT: f64 = 0.02;
 /// Physics steps per simulated second (lane-change draws happen on whole seconds).
 const STEPS_PER_SECOND: u64 = 50;
@@ -110,8 +111,7 @@ impl World {
         let mut vehicles = Vec::with_capacity(cfg.initial.len() + 64);
         let mut next_id = EGO_ID + 1;
         for init in &cfg.initial {
-            let t =
-                VehicleType::parse(&init.kind).ok_or_else(|| Error::Config(init.kind.clone()))?;
+            let t = init.kind;
             let r_lat = cfg.vehicles.all()[t.index()].r_lat;
             let r_lat = if init.lane_changes { r_lat } else { 0.0 };
             let at = Placement {

@@ -14,7 +14,7 @@ fn empty_road() -> WorldConfig {
 
 fn place(cfg: &mut WorldConfig, kind: &str, lane: usize, x: f64, v: f64, lane_changes: bool) {
     cfg.initial.push(InitialVehicle {
-        kind: kind.into(),
+        kind: VehicleType::parse(kind).expect("a vehicle letter"),
         lane,
         x,
         v,

@@ -2,8 +2,9 @@
 
 use crate::config::VehicleParams;
 
-/// The five background types of the paper's table.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+/// The five background types of the paper's table (named by their letter in
+/// configuration files).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum VehicleType {
     A,
     B,

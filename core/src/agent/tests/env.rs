@@ -45,7 +45,7 @@ fn a_collision_terminates_with_the_danger_term() {
     let mut cfg = quiet();
     (cfg.world.ego.max_accel, cfg.world.ego.eb_decel) = (0.5, 0.5);
     cfg.world.initial.push(InitialVehicle {
-        kind: "F".into(),
+        kind: crate::world::VehicleType::F,
         lane: 2,
         x: 6.5,
         v: 0.0,

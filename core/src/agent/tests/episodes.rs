@@ -101,9 +101,7 @@ fn rules_sweep_over_the_grid() {
         println!("{name:<16} {:>8} {:>10} {:>11} {:>10}", t.3, t.0, t.1, t.2);
     }
     assert!(totals.iter().all(|t| t.1 == 0), "red-light entries");
-    // The weavers can meet a background vehicle cutting in too close, which no rule of the
-    // ego avoids (the world's gap acceptance ignores closing speed): with stream seed + 100
-    // the weaver collides once, in C10S50 seed 10 (a car changing in 6.8 m ahead of the
-    // ego, 9 m/s slower). The other sources must never collide.
-    assert!(totals[..3].iter().all(|t| t.0 == 0), "collisions");
+    // Background cut-ins obey MOBIL's safety criterion toward the ego too, so no source
+    // collides (before it, a weaver met a car cutting in 6.8 m ahead, 9 m/s slower).
+    assert!(totals.iter().all(|t| t.0 == 0), "collisions");
 }

@@ -35,7 +35,7 @@ fn cutting_in_close_behind_a_slow_car_is_cancelled() {
         let mut cfg = quiet().world;
         let x = 30.0 / 3.6 * crate::world::DT + 4.5 + gap;
         cfg.initial.push(InitialVehicle {
-            kind: "F".into(),
+            kind: crate::world::VehicleType::F,
             lane: 1,
             x,
             v: 1.0,
@@ -71,7 +71,7 @@ fn behind_a_crawler(x: f64) -> Env {
         r_lat: 0.0,
     };
     cfg.world.initial.push(InitialVehicle {
-        kind: "F".into(),
+        kind: crate::world::VehicleType::F,
         lane: 2,
         x,
         v: 1.0,
