@@ -173,32 +173,23 @@ fn pair<T>(both: &mut [T; 2], fill: usize) -> (&T, &mut T) {
     }
 }
 
-/// Every distinct label of a filled plane, level by level and bucket by bucket, as (level,
-/// its id as a parent: cell * 2 + slot, label); the earliest slot only where it differs
+/// Every distinct label of one level of a filled plane, bucket by bucket within `span`, as
+/// (its id as a parent: cell * 2 + slot, label); the earliest slot only where it differs
 /// from the best-keyed one.
-fn labels<'a>(
-    cells: &'a [[Label; 2]],
-    spans: &'a [(usize, usize)],
+fn labels(
+    cells: &[[Label; 2]],
+    level: usize,
+    (lo, hi): (usize, usize),
     buckets: usize,
-) -> impl Iterator<Item = (usize, u32, Label)> + 'a {
-    spans
-        .iter()
-        .enumerate()
-        .flat_map(move |(level, &(lo, hi))| {
-            (lo..=hi).flat_map(move |bucket| {
-                let index = level * buckets + bucket;
-                let cell = cells[index];
-                (0..2).filter_map(move |slot| {
-                    let label = cell[slot];
-                    let repeat = slot == 1 && label == cell[0];
-                    (label.c != f64::INFINITY && !repeat).then_some((
-                        level,
-                        (index * 2 + slot) as u32,
-                        label,
-                    ))
-                })
-            })
-        })
+) -> impl Iterator<Item = (u32, Label)> + '_ {
+    (level * buckets + lo..=level * buckets + hi).flat_map(move |index| {
+        let [best, earliest] = cells[index];
+        let id = (index * 2) as u32;
+        let first = (best.c != f64::INFINITY).then_some((id, best));
+        let second =
+            (earliest.c != f64::INFINITY && earliest != best).then_some((id + 1, earliest));
+        first.into_iter().chain(second)
+    })
 }
 
 impl Planner {
@@ -324,13 +315,18 @@ impl Planner {
                 }
                 continue;
             }
-            for (level, parent, label) in labels(expanded, expanded_spans, s.buckets) {
+            for (level, &span) in expanded_spans.iter().enumerate() {
+                if span.0 > span.1 {
+                    continue;
+                }
                 let (lo, hi) = self.reach[level];
                 let row = level * levels;
                 let times = &self.edge_t[row + lo..=row + hi];
                 let costs = &self.edge_c[row + lo..=row + hi];
-                for (next, (&dt, &dc)) in (lo..=hi).zip(times.iter().zip(costs)) {
-                    into.offer(next, label.t + dt, label.c + dc, parent);
+                for (parent, label) in labels(expanded, level, span, s.buckets) {
+                    for (next, (&dt, &dc)) in (lo..=hi).zip(times.iter().zip(costs)) {
+                        into.offer(next, label.t + dt, label.c + dc, parent);
+                    }
                 }
             }
             // The expanded plane becomes the next stage's target: clear what it held.
