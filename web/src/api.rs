@@ -490,7 +490,7 @@ impl Session {
             world.signal(),
             self.inner.entry_step(),
             seconds,
-        ))
+        )?)
     }
 
     /// Run `i`'s front camera now: 320x160 RGBA, rows top to bottom — the frames the
@@ -545,9 +545,24 @@ fn parse_options(options: JsValue) -> Result<SessionOptions, JsError> {
         .map_err(|e| JsError::new(&format!("session options: {e}")))
 }
 
-/// Phase spans from world step `entry` for `seconds`, jumping phase to phase.
-pub fn phase_spans(signal: &ecodrive_core::world::Signal, entry: u64, seconds: f64) -> Vec<f64> {
-    let end = entry + (seconds.max(0.0) / DT).ceil() as u64;
+/// The longest span of phases the page may ask for, s (a day: far past any run).
+const MAX_PHASE_SECONDS: f64 = 86_400.0;
+
+/// Phase spans from world step `entry` for `seconds`, jumping phase to phase; an error for
+/// a span that is not a finite number of seconds in [0, a day].
+pub fn phase_spans(
+    signal: &ecodrive_core::world::Signal,
+    entry: u64,
+    seconds: f64,
+) -> ecodrive_core::Result<Vec<f64>> {
+    if !(0.0..=MAX_PHASE_SECONDS).contains(&seconds) {
+        return Err(ecodrive_core::Error::OutOfRange {
+            field: "phases(seconds)".into(),
+            value: seconds.to_string(),
+            range: format!("[0, {MAX_PHASE_SECONDS}]"),
+        });
+    }
+    let end = entry + (seconds / DT).ceil() as u64;
     let mut out = Vec::new();
     let mut step = entry;
     while step < end {
@@ -562,7 +577,7 @@ pub fn phase_spans(signal: &ecodrive_core::world::Signal, entry: u64, seconds: f
         out.extend([(step - entry) as f64 * DT, (stop - entry) as f64 * DT, code]);
         step = stop;
     }
-    out
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -608,7 +623,11 @@ mod tests {
     fn phases_tile_time_and_follow_the_cycle() {
         let s = Session::build(&options("C30S20"), None).unwrap();
         let w = s.comparison().runs()[0].world();
-        let spans = phase_spans(w.signal(), s.comparison().entry_step(), 130.0);
+        let spans = phase_spans(w.signal(), s.comparison().entry_step(), 130.0).unwrap();
+        for bad in [f64::INFINITY, f64::NAN, -1.0, 1e12] {
+            let err = phase_spans(w.signal(), 0, bad).unwrap_err().to_string();
+            assert!(err.contains("phases(seconds)"), "{bad}: {err}");
+        }
         let spans: Vec<&[f64]> = spans.chunks(3).collect();
         assert_eq!(spans[0][0], 0.0);
         assert!((spans.last().unwrap()[1] - 130.0).abs() < 1e-9);
