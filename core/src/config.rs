@@ -268,6 +268,27 @@ fn check_steps(field: &str, v: f64, lo: f64, hi: f64, dt: f64) -> Result<()> {
     Ok(())
 }
 
+/// A [`WorldConfig`] that passed [`WorldConfig::validate`]: checked once, then shared by every
+/// world built from it ([`crate::World::from_valid`]), so a training run's thousands of
+/// resets do not check it again.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidConfig(WorldConfig);
+
+impl ValidConfig {
+    pub fn get(&self) -> &WorldConfig {
+        &self.0
+    }
+}
+
+impl TryFrom<WorldConfig> for ValidConfig {
+    type Error = Error;
+
+    fn try_from(cfg: WorldConfig) -> Result<Self> {
+        cfg.validate()?;
+        Ok(Self(cfg))
+    }
+}
+
 impl WorldConfig {
     /// Parses TOML (an empty string gives the defaults) and validates it.
     pub fn from_toml(text: &str) -> Result<Self> {
@@ -425,6 +446,15 @@ mod tests {
     fn demand_needs_one_value_per_lane() {
         let err = WorldConfig::from_toml("[traffic]\ndemand = [100, 100]\n").unwrap_err();
         assert!(err.to_string().contains("traffic.demand"), "{err}");
+    }
+
+    #[test]
+    fn a_valid_config_is_only_made_from_one_that_validates() {
+        let mut cfg = WorldConfig::default();
+        assert_eq!(ValidConfig::try_from(cfg.clone()).unwrap().get(), &cfg);
+        cfg.road.lanes = 0;
+        let err = ValidConfig::try_from(cfg).unwrap_err().to_string();
+        assert!(err.contains("road.lanes"), "{err}");
     }
 
     #[test]

@@ -13,7 +13,7 @@ use super::manager::Mode;
 use super::obs::{Obs, Observer};
 use super::reward::{DecisionOutcome, RewardTerms, RewardWeights, lstr};
 use crate::camera::Camera;
-use crate::config::WorldConfig;
+use crate::config::{ValidConfig, WorldConfig};
 use crate::ego::sensors::{Perception, perceive};
 use crate::error::{Error, Result};
 use crate::scenario::Scenario;
@@ -43,8 +43,9 @@ impl Default for EnvConfig {
 }
 
 impl EnvConfig {
-    pub fn validate(&self) -> Result<()> {
-        self.world.validate()?;
+    /// Checks every field; the world's configuration comes back validated, for the resets.
+    pub fn validate(&self) -> Result<ValidConfig> {
+        let world = ValidConfig::try_from(self.world.clone())?;
         let limit_kph = self.world.road.speed_limit * 3.6;
         let [lo, hi] = self.entry_speed_kph;
         if !(lo.is_finite()
@@ -71,7 +72,7 @@ impl EnvConfig {
                 return Err(Error::range(format!("env.weights.{name}"), w, "finite"));
             }
         }
-        Ok(())
+        Ok(world)
     }
 }
 
@@ -122,6 +123,8 @@ pub struct Step {
 #[derive(Debug, Clone)]
 pub struct Env {
     cfg: EnvConfig,
+    /// `cfg.world`, validated once in [`Env::new`].
+    valid: ValidConfig,
     world: Option<World>,
     scenario: Option<Scenario>,
     /// The hybrid agent's physics step, the same as in evaluation.
@@ -133,10 +136,11 @@ pub struct Env {
 
 impl Env {
     pub fn new(cfg: EnvConfig) -> Result<Self> {
-        cfg.validate()?;
+        let valid = cfg.validate()?;
         let pilot = Pilot::new(Observer::new(None, cfg.camera));
         Ok(Self {
             cfg,
+            valid,
             world: None,
             scenario: None,
             pilot,
@@ -190,7 +194,7 @@ impl Env {
     pub fn reset(&mut self, seed: u64, scenario: Option<Scenario>) -> Result<Obs> {
         let scenario = scenario.unwrap_or_else(|| self.random_entry(seed));
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut world = World::new(&self.cfg.world, Some(scenario.entry()), &mut rng)?;
+        let mut world = World::from_valid(&self.valid, Some(scenario.entry()), &mut rng)?;
         while world.ego_run().is_none() {
             world.step(&EgoCommand::default());
         }

@@ -20,7 +20,7 @@ pub use signal::{Phase, Signal, Spat};
 pub use traffic::{Arrival, LaneArrivals, Side, lane_change_draw};
 pub use vehicle::{Idm, Kind, Placement, SignalCommit, Vehicle, VehicleType, integrate};
 
-use crate::config::{RoadConfig, WorldConfig};
+use crate::config::{RoadConfig, ValidConfig, WorldConfig};
 use crate::error::{Error, Result};
 
 /// Physics step, s (50 Hz; the agent decides and its camera renders every
@@ -70,15 +70,32 @@ pub struct World {
 }
 
 impl World {
-    /// Builds a world from a validated configuration, drawing every seed it will ever need
-    /// from `rng`. With an ego entry, the signal is timed so that the ego enters at its cycle
-    /// second after the warm-up; without one, cycle second 0 is world time 0.
+    /// Builds a world from a configuration (validated first), drawing every seed it will
+    /// ever need from `rng`. With an ego entry, the signal is timed so that the ego enters at
+    /// its cycle second after the warm-up; without one, cycle second 0 is world time 0.
     pub fn new<R: Rng + ?Sized>(
         cfg: &WorldConfig,
         ego: Option<EgoEntry>,
         rng: &mut R,
     ) -> Result<Self> {
         cfg.validate()?;
+        Self::build(cfg, ego, rng)
+    }
+
+    /// [`World::new`] from a configuration validated once beforehand.
+    pub fn from_valid<R: Rng + ?Sized>(
+        cfg: &ValidConfig,
+        ego: Option<EgoEntry>,
+        rng: &mut R,
+    ) -> Result<Self> {
+        Self::build(cfg.get(), ego, rng)
+    }
+
+    fn build<R: Rng + ?Sized>(
+        cfg: &WorldConfig,
+        ego: Option<EgoEntry>,
+        rng: &mut R,
+    ) -> Result<Self> {
         let warmup_steps = (cfg.traffic.warmup / DT).round() as u64;
         let offset = match ego {
             Some(e) => {
