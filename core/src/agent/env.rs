@@ -259,7 +259,7 @@ impl Env {
         let end = if decided {
             p
         } else if let Some(last) = perceive(world) {
-            self.pilot.observer_mut().keep_last(world, &last)?;
+            self.pilot.observer_mut().keep(world, &last)?;
             last
         } else {
             start

@@ -107,14 +107,6 @@ impl<S: ActionSource> HybridAgent<S> {
         self.pilot.reset();
     }
 
-    pub fn source(&self) -> &S {
-        &self.source
-    }
-
-    pub fn pilot(&self) -> &Pilot {
-        &self.pilot
-    }
-
     /// Decisions made since the agent was built (the page times them).
     pub fn decisions(&self) -> u64 {
         self.decisions

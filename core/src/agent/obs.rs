@@ -180,11 +180,7 @@ impl Observer {
     }
 
     /// Keeps this step's frame outside the clock: the state an episode ends in.
-    pub fn keep_last(&mut self, world: &World, p: &Perception) -> Result<&Obs> {
-        self.keep(world, p)
-    }
-
-    fn keep(&mut self, world: &World, p: &Perception) -> Result<&Obs> {
+    pub fn keep(&mut self, world: &World, p: &Perception) -> Result<&Obs> {
         let first = self.obs.is_none();
         let vectors = *self.vectors.push(self.scaling.apply(p));
         let image = match &mut self.camera {

@@ -81,10 +81,6 @@ impl NetworkSource {
             scaling: None,
         }
     }
-
-    pub fn net(&self) -> &QNetwork {
-        &self.net
-    }
 }
 
 impl ActionSource for NetworkSource {
