@@ -122,9 +122,9 @@ impl ImageStack {
 pub struct Observer {
     /// The scaling a trained network expects (None: whatever the world's is).
     trained: Option<ObsScaling>,
-    /// The world's scaling and decision period, read at the episode's first observation.
-    scaling: ObsScaling,
-    every: u64,
+    /// The world's scaling and decision period, read at the episode's first observation
+    /// (None before it).
+    episode: Option<(ObsScaling, u64)>,
     /// Physics steps observed in this episode.
     steps: u64,
     vectors: VectorStack,
@@ -138,11 +138,7 @@ impl Observer {
     pub fn new(trained: Option<ObsScaling>, camera: bool) -> Self {
         Self {
             trained,
-            scaling: ObsScaling {
-                offsets: [0.0; OBS_LEN],
-                scales: [1.0; OBS_LEN],
-            },
-            every: 1,
+            episode: None,
             steps: 0,
             vectors: VectorStack::default(),
             camera: camera.then(|| (Camera::new(), ImageStack::default())),
@@ -152,6 +148,7 @@ impl Observer {
 
     /// Forgets the episode: the next observation is a first decision.
     pub fn reset(&mut self) {
+        self.episode = None;
         self.steps = 0;
         self.vectors.clear();
         self.obs = None;
@@ -162,16 +159,8 @@ impl Observer {
     /// and returns the observation to decide on; None between decisions. An error when a
     /// trained scaling does not fit the world.
     pub fn observe(&mut self, world: &World, p: &Perception) -> Result<Option<&Obs>> {
-        if self.steps == 0 {
-            let cfg = world.config();
-            let scaling = ObsScaling::for_world(cfg);
-            if let Some(trained) = &self.trained {
-                trained.check_fits(&scaling)?;
-            }
-            self.scaling = scaling;
-            self.every = cfg.ego.decision_every as u64;
-        }
-        let decides = self.steps.is_multiple_of(self.every);
+        let (_, every) = self.episode(world)?;
+        let decides = self.steps.is_multiple_of(every);
         self.steps += 1;
         if !decides {
             return Ok(None);
@@ -179,10 +168,27 @@ impl Observer {
         self.keep(world, p).map(Some)
     }
 
+    /// The world's scaling and decision period, read (and a trained scaling checked
+    /// against it) at the episode's first observation.
+    fn episode(&mut self, world: &World) -> Result<(ObsScaling, u64)> {
+        if let Some(e) = self.episode {
+            return Ok(e);
+        }
+        let cfg = world.config();
+        let scaling = ObsScaling::for_world(cfg);
+        if let Some(trained) = &self.trained {
+            trained.check_fits(&scaling)?;
+        }
+        let e = (scaling, cfg.ego.decision_every as u64);
+        self.episode = Some(e);
+        Ok(e)
+    }
+
     /// Keeps this step's frame outside the clock: the state an episode ends in.
     pub fn keep(&mut self, world: &World, p: &Perception) -> Result<&Obs> {
         let first = self.obs.is_none();
-        let vectors = *self.vectors.push(self.scaling.apply(p));
+        let (scaling, _) = self.episode(world)?;
+        let vectors = *self.vectors.push(scaling.apply(p));
         let image = match &mut self.camera {
             Some((camera, stack)) => {
                 let input = camera.capture(world)?;

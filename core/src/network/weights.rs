@@ -179,6 +179,18 @@ mod tests {
         ObsScaling::for_world(&WorldConfig::default())
     }
 
+    /// A seeded network of `preset` as it travels: its parameters, safetensors bytes and
+    /// manifest JSON (for the default world).
+    fn travelling(preset: Preset, seed: u64) -> (VarMap, Vec<u8>, String) {
+        let cfg = preset.net();
+        let (_, map) = QNetwork::init(&cfg, seed, &Device::Cpu).unwrap();
+        let bytes = to_safetensors(&map).unwrap();
+        let json = Manifest::new(preset.name(), cfg, &scaling(), 0, seed, "x")
+            .to_json()
+            .unwrap();
+        (map, bytes, json)
+    }
+
     #[test]
     fn weights_round_trip_through_bytes_and_give_the_same_q_values() {
         let dev = Device::Cpu;
@@ -228,14 +240,8 @@ mod tests {
 
     #[test]
     fn a_network_trained_for_another_world_is_refused_when_the_agent_is_built() {
-        let dev = Device::Cpu;
-        let cfg = Preset::Vector.net();
-        let (_, map) = QNetwork::init(&cfg, 1, &dev).unwrap();
-        let bytes = to_safetensors(&map).unwrap();
-        let json = Manifest::new("vector", cfg, &scaling(), 0, 1, "x")
-            .to_json()
-            .unwrap();
-        let weights = Weights::from_bytes(&json, &bytes, &dev).unwrap();
+        let (_, bytes, json) = travelling(Preset::Vector, 1);
+        let weights = Weights::from_bytes(&json, &bytes, &Device::Cpu).unwrap();
         let mut world = WorldConfig::default();
         assert!(weights.agent(&world).is_ok());
         world.road.stop_line = 400.0;
@@ -252,12 +258,7 @@ mod tests {
     fn corrupt_weights_and_manifests_are_errors_not_panics() {
         use rand::{RngExt, SeedableRng};
         let dev = Device::Cpu;
-        let cfg = Preset::Smoke.net();
-        let (_, map) = QNetwork::init(&cfg, 5, &dev).unwrap();
-        let bytes = to_safetensors(&map).unwrap();
-        let json = Manifest::new("smoke", cfg, &scaling(), 0, 5, "x")
-            .to_json()
-            .unwrap();
+        let (map, bytes, json) = travelling(Preset::Smoke, 5);
         Weights::from_bytes(&json, &bytes, &dev).unwrap();
         for cut in (0..bytes.len()).step_by(97) {
             assert!(
