@@ -3,8 +3,10 @@
 
 pub mod adam;
 pub mod bytes;
+pub mod candle;
 pub mod checkpoint;
 pub mod config;
+pub mod fast;
 pub mod learner;
 pub mod replay;
 pub mod run;

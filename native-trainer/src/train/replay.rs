@@ -11,7 +11,6 @@ use anyhow::{Context, bail};
 use ecodrive_core::agent::STACK;
 use ecodrive_core::camera::Input;
 use ecodrive_core::ego::sensors::OBS_LEN;
-use ecodrive_core::network::agent::pixel_to_unit;
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
@@ -178,16 +177,14 @@ impl Replay {
         self.tree.get(slot)
     }
 
-    /// Writes the 4 frames of a stack into `out` (12x80x80) as f32 in [0, 1].
-    pub fn stack_into(&self, ids: &[u64; STACK], out: &mut [f32]) -> anyhow::Result<()> {
+    /// Writes the 4 frames of a stack into `out` (12x80x80), the camera's bytes.
+    pub fn stack_into(&self, ids: &[u64; STACK], out: &mut [u8]) -> anyhow::Result<()> {
         for (k, &id) in ids.iter().enumerate() {
             let f = self
                 .frames
                 .get(id)
                 .with_context(|| format!("replay frame {id} is gone"))?;
-            for (o, &p) in out[k * FRAME_LEN..(k + 1) * FRAME_LEN].iter_mut().zip(f) {
-                *o = pixel_to_unit(p);
-            }
+            out[k * FRAME_LEN..(k + 1) * FRAME_LEN].copy_from_slice(f);
         }
         Ok(())
     }

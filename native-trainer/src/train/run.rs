@@ -255,8 +255,8 @@ impl Trainer {
         let camera = self.env.camera().is_some();
         let img = if camera { n * IMAGE_LEN } else { 0 };
         let mut b = Batch {
-            images: vec![0.0; img],
-            next_images: vec![0.0; img],
+            images: vec![0; img],
+            next_images: vec![0; img],
             vectors: Vec::with_capacity(n * STACK * OBS_LEN),
             next_vectors: Vec::with_capacity(n * STACK * OBS_LEN),
             actions: Vec::with_capacity(n),

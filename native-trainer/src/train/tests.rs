@@ -61,8 +61,8 @@ fn the_target_network_follows_the_online_one_only_at_sync() {
     }
     let slots: Vec<usize> = (0..8).collect();
     let b = t.batch(&slots, vec![1.0; 8]).unwrap();
-    let online = |t: &Trainer| {
-        t.learner()
+    let online = |t: &mut Trainer| {
+        t.learner
             .q_values(&b.next_images, &b.next_vectors, 8)
             .unwrap()
     };
@@ -88,8 +88,8 @@ fn the_target_network_follows_the_online_one_only_at_sync() {
     t.learner.sync_target().unwrap();
     let (state, _) = t.learner().state().unwrap();
     assert!(!differs(&state));
-    let before = online(&t);
-    assert_eq!(before, online(&t));
+    let before = online(&mut t);
+    assert_eq!(before, online(&mut t));
 }
 
 #[test]
@@ -170,13 +170,13 @@ fn corrupt_checkpoints_are_errors_not_panics() {
 
 /// Mean LSTR reward per decision of the trained network's greedy actions on a fixed
 /// scenario and traffic seed.
-fn greedy_return(t: &Trainer, scenario: ecodrive_core::Scenario, seed: u64) -> f64 {
+fn greedy_return(t: &mut Trainer, scenario: ecodrive_core::Scenario, seed: u64) -> f64 {
     use ecodrive_core::agent::Env;
     let mut env = Env::new(t.cfg.env()).unwrap();
     let mut obs = env.reset(seed, Some(scenario)).unwrap();
     let (mut ret, mut n) = (0.0, 0.0);
     loop {
-        let s = env.step(t.learner().greedy(&obs).unwrap()).unwrap();
+        let s = env.step(t.learner.greedy(&obs).unwrap()).unwrap();
         (ret, n) = (ret + s.reward, n + 1.0);
         if s.terminated || s.truncated {
             return ret / n;
@@ -249,7 +249,7 @@ fn a_short_cpu_training_beats_random_actions() {
         t.step_once().unwrap();
     }
     let scenario = "C10S30".parse().unwrap();
-    let trained = greedy_return(&t, scenario, 5);
+    let trained = greedy_return(&mut t, scenario, 5);
     let random = random_return(scenario, 5);
     println!("mean reward per decision: trained {trained:.4}, random {random:.4}");
     assert!(trained > random, "trained {trained} vs random {random}");

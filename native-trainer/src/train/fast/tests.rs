@@ -1,0 +1,174 @@
+//! The fast path against candle's composition of the same network, on random inputs.
+
+use std::collections::HashMap;
+
+use candle_core::{Device, Tensor};
+use ecodrive_core::agent::ACTION_COUNT;
+use ecodrive_core::network::{NetConfig, Preset};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::FastLearner;
+use super::layout::VECTOR_LEN;
+use crate::train::candle::CandleLearner;
+use crate::train::learner::{Batch, IMAGE_LEN, LearnConfig};
+
+fn batch(n: usize, camera: bool, seed: u64) -> Batch {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let img = if camera { n * IMAGE_LEN } else { 0 };
+    let mut bytes = |len: usize| -> Vec<u8> { (0..len).map(|_| rng.random()).collect() };
+    let (images, next_images) = (bytes(img), bytes(img));
+    let mut floats = |len: usize, lo: f32, hi: f32| -> Vec<f32> {
+        (0..len).map(|_| rng.random_range(lo..hi)).collect()
+    };
+    Batch {
+        images,
+        next_images,
+        vectors: floats(n * VECTOR_LEN, -1.5, 1.5),
+        next_vectors: floats(n * VECTOR_LEN, -1.5, 1.5),
+        // Every action, and rewards large enough that some TD errors pass the Huber knee.
+        actions: (0..n as u32)
+            .map(|i| (i * 5) % ACTION_COUNT as u32)
+            .collect(),
+        rewards: floats(n, -3.0, 3.0),
+        not_done: (0..n).map(|i| if i % 4 == 0 { 0.0 } else { 1.0 }).collect(),
+        weights: floats(n, 0.2, 1.0),
+    }
+}
+
+fn learn() -> LearnConfig {
+    LearnConfig {
+        lr: 1e-3,
+        gamma: 0.99,
+        double: true,
+    }
+}
+
+fn max_abs(v: &[f32]) -> f32 {
+    v.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+/// `a` equals `b` up to float rounding: within `tol` of b's largest magnitude.
+fn close(what: &str, a: &[f32], b: &[f32], tol: f32) {
+    assert_eq!(a.len(), b.len(), "{what}: lengths");
+    let scale = max_abs(b).max(1e-3);
+    let worst = a
+        .iter()
+        .zip(b)
+        .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()));
+    assert!(
+        worst <= tol * scale,
+        "{what}: differs by {worst} (scale {scale})"
+    );
+}
+
+fn flat(t: &Tensor) -> Vec<f32> {
+    t.flatten_all().unwrap().to_vec1().unwrap()
+}
+
+fn both(net: &NetConfig, cfg: LearnConfig) -> (FastLearner, CandleLearner) {
+    (
+        FastLearner::new(net, cfg, 9).unwrap(),
+        CandleLearner::new(net, cfg, 9, &Device::Cpu).unwrap(),
+    )
+}
+
+/// Every preset's shape family (camera + LSTM, and the vector-only network): the same
+/// Q-values, loss and per-parameter gradients as candle's autograd, plain and Double DQN,
+/// and still the same network after several Adam steps.
+#[test]
+fn the_fast_path_equals_candles_composition() {
+    let small_cpu = NetConfig {
+        conv: Some([8, 16, 16]),
+        lstm: 24,
+        dense: vec![48, 24],
+    };
+    for (net, camera) in [
+        (Preset::Smoke.net(), true),
+        (small_cpu, true),
+        (Preset::Vector.net(), false),
+    ] {
+        for double in [true, false] {
+            let cfg = LearnConfig { double, ..learn() };
+            let (mut fast, mut slow) = both(&net, cfg);
+            let b = batch(6, camera, 3);
+            let q = fast.q_values(&b.images, &b.vectors, 6);
+            let want: Vec<f32> = slow.q_values(&b.images, &b.vectors, 6).unwrap().concat();
+            close("q-values", &q, &want, 1e-5);
+            let (lf, ls) = (fast.eval_loss(&b).unwrap(), slow.eval_loss(&b).unwrap());
+            close("loss", &[lf], &[ls], 1e-5);
+            let gf = fast.gradients_map(&b).unwrap();
+            let gs: HashMap<String, Tensor> = slow.gradients(&b).unwrap();
+            assert_eq!(gf.len(), gs.len());
+            for (name, g) in &gs {
+                close(name, &flat(&gf[name]), &flat(g), 1e-4);
+            }
+            for _ in 0..3 {
+                let (uf, us) = (fast.update(&b).unwrap(), slow.update(&b).unwrap());
+                close("td", &uf.td, &us.td, 1e-4);
+            }
+            let after = fast.q_values(&b.next_images, &b.next_vectors, 6);
+            let want: Vec<f32> = slow
+                .q_values(&b.next_images, &b.next_vectors, 6)
+                .unwrap()
+                .concat();
+            close("q-values after updates", &after, &want, 1e-4);
+        }
+    }
+}
+
+/// Checkpoint state written by one learner loads into the other.
+#[test]
+fn the_state_is_the_candle_learners() {
+    let net = Preset::Smoke.net();
+    let (mut fast, mut slow) = both(&net, learn());
+    let b = batch(4, true, 5);
+    slow.update(&b).unwrap();
+    let (state, t) = slow.state().unwrap();
+    fast.load_state(&state, t).unwrap();
+    let (back, t2) = fast.state().unwrap();
+    assert_eq!(t2, t);
+    assert_eq!(back.len(), state.len());
+    for (k, v) in &state {
+        assert_eq!(flat(&back[k]), flat(v), "{k}");
+    }
+    let mut missing = state.clone();
+    missing.remove("online.lstm.weight_hh_l0");
+    let e = fast.load_state(&missing, t).unwrap_err().to_string();
+    assert!(e.contains("online.lstm.weight_hh_l0"), "{e}");
+}
+
+/// Malformed batches are errors naming the problem, and leave the weights alone.
+#[test]
+fn malformed_batches_are_refused() {
+    let (mut fast, _) = both(&Preset::Smoke.net(), learn());
+    let before = fast.online_map().unwrap();
+    let mut b = batch(4, true, 1);
+    b.images.pop();
+    assert!(
+        fast.update(&b)
+            .unwrap_err()
+            .to_string()
+            .contains("image values")
+    );
+    let mut b = batch(4, true, 1);
+    b.actions[2] = 13;
+    assert!(
+        fast.update(&b)
+            .unwrap_err()
+            .to_string()
+            .contains("action 13")
+    );
+    let mut b = batch(4, true, 1);
+    b.rewards[0] = f32::NAN;
+    assert!(
+        fast.update(&b)
+            .unwrap_err()
+            .to_string()
+            .contains("not finite")
+    );
+    let after = fast.online_map().unwrap();
+    for (k, v) in &before {
+        assert_eq!(flat(&after[k]), flat(v), "{k}");
+    }
+}
