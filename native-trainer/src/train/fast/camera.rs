@@ -23,7 +23,7 @@ struct Blocks {
     m: usize,
     grid: usize,
     d: usize,
-    /// Rows per sample: the grid and the zero rows the farthest tap reads past it.
+    /// Block rows per sample (the whole grid).
     rows: usize,
 }
 
@@ -35,7 +35,7 @@ impl Blocks {
             m,
             grid,
             d: l.in_c * s * s,
-            rows: grid * grid + (m - 1) * (grid + 1),
+            rows: grid * grid,
         }
     }
 
@@ -56,28 +56,30 @@ impl Blocks {
     }
 }
 
-/// Cuts each image (`[in, side, side]` bytes) into its block rows `[rows, (c, iy, ix)]`
-/// in [0, 1], with the padding rows zero.
+/// Side of a first-layer block: the first convolution's stride (checked by the layout).
+pub const BLOCK: usize = 4;
+
+/// Cuts each image (`[in, side, side]` bytes) into its block rows `[grid^2, (c, iy, ix)]`
+/// in [0, 1].
 #[inline(always)]
 fn fill_blocks(b: &Blocks, l: &ConvLayer, images: &[u8], blocks: &mut [f32]) {
     let side = l.side;
-    let mut line = vec![0.0f32; side];
     for (dst, img) in blocks
         .chunks_exact_mut(b.rows * b.d)
         .zip(images.chunks_exact(l.in_c * side * side))
     {
         for (cy, src) in img.chunks_exact(side).enumerate() {
             let (ci, y) = (cy / side, cy % side);
-            for (d, &px) in line.iter_mut().zip(src) {
-                *d = pixel_to_unit(px);
-            }
-            let (by, iy) = (y / b.s, y % b.s);
-            let first = by * b.grid * b.d + (ci * b.s + iy) * b.s;
-            for (bx, run) in line.chunks_exact(b.s).enumerate() {
-                dst[first + bx * b.d..][..b.s].copy_from_slice(run);
+            let (by, iy) = (y / BLOCK, y % BLOCK);
+            let first = by * b.grid * b.d + (ci * BLOCK + iy) * BLOCK;
+            // Fixed-size runs: converted and stored in a few vector moves, no copy call.
+            for (bx, run) in src.as_chunks::<BLOCK>().0.iter().enumerate() {
+                let at = first + bx * b.d;
+                if let Ok(d) = <&mut [f32; BLOCK]>::try_from(&mut dst[at..at + BLOCK]) {
+                    *d = run.map(pixel_to_unit);
+                }
             }
         }
-        dst[b.grid * b.grid * b.d..].fill(0.0);
     }
 }
 

@@ -75,7 +75,13 @@ pub fn matmul(dst: &mut [f32], stride: usize, a: Mat, b: Mat, acc: bool, threads
         }
         return;
     }
-    let par = if threads > 1 && m * n * k >= PARALLEL_WORK {
+    // A matrix-vector product is bound by reading the matrix: two cores read it faster.
+    let work = if m.min(n) <= 4 {
+        m * n * k * 16
+    } else {
+        m * n * k
+    };
+    let par = if threads > 1 && work >= PARALLEL_WORK {
         Parallelism::Rayon(threads)
     } else {
         Parallelism::None

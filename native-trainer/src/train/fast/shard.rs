@@ -32,7 +32,7 @@ impl Sharded {
         let k = shards.clamp(1, n.max(1));
         self.n = n;
         self.shards.resize_with(k, Pass::default);
-        let image = if n > 0 { input.images.len() / n } else { 0 };
+        let image = input.images.len().checked_div(n).unwrap_or(0);
         self.shards
             .par_iter_mut()
             .enumerate()
