@@ -187,7 +187,10 @@ impl Chunk {
         self.cols.resize_with(convs.len(), Vec::new);
         let b = Blocks::of(l0);
         let blocks = sized(&mut self.blocks, n * b.rows * b.d);
-        wide(|| fill_blocks(&b, l0, images, blocks));
+        wide(
+            #[inline(always)]
+            || fill_blocks(&b, l0, images, blocks),
+        );
         // One product for all taps: z[row][tap, out] = blocks[row] . w[tap, out].
         let (rows, oc, taps) = (n * b.rows, l0.out_c, b.taps());
         let z = sized(&mut self.z, rows * taps * oc);
@@ -204,21 +207,24 @@ impl Chunk {
         let bias = &p[l0.b.clone()];
         let a0 = sized(&mut self.acts[0], n * o * o * oc);
         let z = &self.z;
-        wide(|| {
-            for (s, dst) in a0.chunks_exact_mut(o * o * oc).enumerate() {
-                for (r, d) in dst.chunks_exact_mut(oc).enumerate() {
-                    let at = s * b.rows + (r / o) * b.grid + r % o;
-                    d.copy_from_slice(bias);
-                    for j in 0..taps {
-                        let src = &z[((at + b.offset(j)) * taps + j) * oc..][..oc];
-                        add_into(d, src);
-                    }
-                    for v in d.iter_mut() {
-                        *v = v.max(0.0);
+        wide(
+            #[inline(always)]
+            || {
+                for (s, dst) in a0.chunks_exact_mut(o * o * oc).enumerate() {
+                    for (r, d) in dst.chunks_exact_mut(oc).enumerate() {
+                        let at = s * b.rows + (r / o) * b.grid + r % o;
+                        d.copy_from_slice(bias);
+                        for j in 0..taps {
+                            let src = &z[((at + b.offset(j)) * taps + j) * oc..][..oc];
+                            add_into(d, src);
+                        }
+                        for v in d.iter_mut() {
+                            *v = v.max(0.0);
+                        }
                     }
                 }
-            }
-        });
+            },
+        );
         for (li, l) in convs.iter().enumerate().skip(1) {
             let (pk, pos) = (l.patch(), l.positions());
             let (prev, rest) = self.acts.split_at_mut(li);

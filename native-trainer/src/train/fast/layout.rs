@@ -9,12 +9,14 @@ use ecodrive_core::ego::sensors::OBS_LEN;
 use ecodrive_core::network::NetConfig;
 use ecodrive_core::network::config::{CONV_GEOMETRY, IMAGE_CHANNELS, IMAGE_SIDE};
 
-/// One named tensor of the buffer, with candle's dims and row-major layout.
+/// One named tensor of the buffer, with candle's dims; stored row-major, or for
+/// `transposed` matrices as their transpose.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Entry {
     pub name: String,
     pub dims: Vec<usize>,
     pub range: Range<usize>,
+    pub transposed: bool,
 }
 
 /// A convolution: weight `[out, in, k, k]`, bias `[out]`, on a `side x side` input.
@@ -42,7 +44,7 @@ impl ConvLayer {
     }
 }
 
-/// A linear layer: weight `[out, in]`, bias `[out]` (y = x W^T + b).
+/// A linear layer: weight `[out, in]` (stored transposed), bias `[out]` (y = x W^T + b).
 #[derive(Debug, Clone)]
 pub struct DenseLayer {
     pub w: Range<usize>,
@@ -51,7 +53,8 @@ pub struct DenseLayer {
     pub out: usize,
 }
 
-/// The LSTM: `weight_ih [4H, 13]`, `weight_hh [4H, H]`, two biases `[4H]`; gates i, f, g, o.
+/// The LSTM: `weight_ih [4H, 13]`, `weight_hh [4H, H]` (both stored transposed), two
+/// biases `[4H]`; gates i, f, g, o.
 #[derive(Debug, Clone)]
 pub struct LstmLayer {
     pub w_ih: Range<usize>,
@@ -81,6 +84,16 @@ struct Builder {
 
 impl Builder {
     fn take(&mut self, name: String, dims: &[usize]) -> Range<usize> {
+        self.place(name, dims, false)
+    }
+
+    /// A matrix stored transposed (`[in, out]` for a `[out, in]` weight): every product
+    /// then reads it in the order gemm's kernel wants, with no repacking per call.
+    fn take_t(&mut self, name: String, dims: &[usize]) -> Range<usize> {
+        self.place(name, dims, true)
+    }
+
+    fn place(&mut self, name: String, dims: &[usize], transposed: bool) -> Range<usize> {
         let n: usize = dims.iter().product();
         let range = self.len..self.len + n;
         self.len += n;
@@ -88,13 +101,14 @@ impl Builder {
             name,
             dims: dims.to_vec(),
             range: range.clone(),
+            transposed,
         });
         range
     }
 
     fn dense(&mut self, prefix: &str, inp: usize, out: usize) -> DenseLayer {
         DenseLayer {
-            w: self.take(format!("{prefix}.weight"), &[out, inp]),
+            w: self.take_t(format!("{prefix}.weight"), &[out, inp]),
             b: self.take(format!("{prefix}.bias"), &[out]),
             inp,
             out,
@@ -151,8 +165,8 @@ impl Layout {
         }
         let h = cfg.lstm;
         let lstm = LstmLayer {
-            w_ih: b.take("lstm.weight_ih_l0".into(), &[4 * h, OBS_LEN]),
-            w_hh: b.take("lstm.weight_hh_l0".into(), &[4 * h, h]),
+            w_ih: b.take_t("lstm.weight_ih_l0".into(), &[4 * h, OBS_LEN]),
+            w_hh: b.take_t("lstm.weight_hh_l0".into(), &[4 * h, h]),
             b_ih: b.take("lstm.bias_ih_l0".into(), &[4 * h]),
             b_hh: b.take("lstm.bias_hh_l0".into(), &[4 * h]),
             hidden: h,

@@ -122,6 +122,7 @@ fn copy_in(
             t.dims(),
             e.dims
         );
+        let t = if e.transposed { t.t()? } else { t.clone() };
         let values: Vec<f32> = t.flatten_all()?.to_vec1()?;
         buf[e.range.clone()].copy_from_slice(&values);
     }
@@ -135,7 +136,14 @@ fn copy_out(
     out: &mut HashMap<String, Tensor>,
 ) -> Result<()> {
     for e in &lay.entries {
-        let t = Tensor::from_slice(&buf[e.range.clone()], e.dims.as_slice(), &Device::Cpu)?;
+        let data = &buf[e.range.clone()];
+        let t = if e.transposed {
+            Tensor::from_slice(data, (e.dims[1], e.dims[0]), &Device::Cpu)?
+                .t()?
+                .contiguous()?
+        } else {
+            Tensor::from_slice(data, e.dims.as_slice(), &Device::Cpu)?
+        };
         out.insert(format!("{prefix}{}", e.name), t);
     }
     Ok(())

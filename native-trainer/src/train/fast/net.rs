@@ -135,18 +135,11 @@ impl Pass {
             let step = t * n * hd..(t + 1) * n * hd;
             let g = &mut self.gates[t * n * g4..(t + 1) * n * g4];
             let xt = Mat::new(&self.x[t * n * OBS_LEN..][..n * OBS_LEN], n, OBS_LEN);
-            matmul(
-                g,
-                g4,
-                xt,
-                Mat::new(w_ih, g4, OBS_LEN).t(),
-                false,
-                self.threads,
-            );
+            matmul(g, g4, xt, Mat::new(w_ih, OBS_LEN, g4), false, self.threads);
             let (done, now) = self.h.split_at_mut(step.start);
             if t > 0 {
                 let hp = Mat::new(&done[(t - 1) * n * hd..], n, hd);
-                matmul(g, g4, hp, Mat::new(w_hh, g4, hd).t(), true, self.threads);
+                matmul(g, g4, hp, Mat::new(w_hh, hd, g4), true, self.threads);
             }
             let (c_done, c_now) = self.c.split_at_mut(step.start);
             let c_prev: &[f32] = if t > 0 {
@@ -160,32 +153,35 @@ impl Pass {
                 .zip(self.tc[step.clone()].chunks_exact_mut(hd))
                 .zip(now[..n * hd].chunks_exact_mut(hd))
                 .enumerate();
-            wide(|| {
-                for (s, (((row, c), tc), h)) in rows {
-                    for (v, (bi, bh)) in row.iter_mut().zip(b_ih.iter().zip(b_hh)) {
-                        *v += bi + bh;
+            wide(
+                #[inline(always)]
+                || {
+                    for (s, (((row, c), tc), h)) in rows {
+                        for (v, (bi, bh)) in row.iter_mut().zip(b_ih.iter().zip(b_hh)) {
+                            *v += bi + bh;
+                        }
+                        let (ifg, o) = row.split_at_mut(3 * hd);
+                        let (i_f, g) = ifg.split_at_mut(2 * hd);
+                        for v in i_f.iter_mut().chain(o.iter_mut()) {
+                            *v = sigmoid(*v);
+                        }
+                        for v in g.iter_mut() {
+                            *v = tanh(*v);
+                        }
+                        let prev = if t > 0 {
+                            &c_prev[s * hd..(s + 1) * hd]
+                        } else {
+                            &zeros[..]
+                        };
+                        let (i, f) = i_f.split_at(hd);
+                        for j in 0..hd {
+                            c[j] = f[j] * prev[j] + i[j] * g[j];
+                            tc[j] = tanh(c[j]);
+                            h[j] = o[j] * tc[j];
+                        }
                     }
-                    let (ifg, o) = row.split_at_mut(3 * hd);
-                    let (i_f, g) = ifg.split_at_mut(2 * hd);
-                    for v in i_f.iter_mut().chain(o.iter_mut()) {
-                        *v = sigmoid(*v);
-                    }
-                    for v in g.iter_mut() {
-                        *v = tanh(*v);
-                    }
-                    let prev = if t > 0 {
-                        &c_prev[s * hd..(s + 1) * hd]
-                    } else {
-                        &zeros[..]
-                    };
-                    let (i, f) = i_f.split_at(hd);
-                    for j in 0..hd {
-                        c[j] = f[j] * prev[j] + i[j] * g[j];
-                        tc[j] = tanh(c[j]);
-                        h[j] = o[j] * tc[j];
-                    }
-                }
-            });
+                },
+            );
         }
     }
 
@@ -279,32 +275,35 @@ impl Pass {
                 .zip(sc.dh.chunks_exact(hd))
                 .zip(sc.dc.chunks_exact_mut(hd))
                 .enumerate();
-            wide(|| {
-                for (s, ((((drow, gate), tc), dh), dc)) in rows {
-                    let prev = if t > 0 {
-                        &c_prev[s * hd..(s + 1) * hd]
-                    } else {
-                        &zeros[..]
-                    };
-                    for j in 0..hd {
-                        let (i, fg, gg, o) =
-                            (gate[j], gate[hd + j], gate[2 * hd + j], gate[3 * hd + j]);
-                        let dcj = dc[j] + dh[j] * o * (1.0 - tc[j] * tc[j]);
-                        drow[j] = dcj * gg * i * (1.0 - i);
-                        drow[hd + j] = dcj * prev[j] * fg * (1.0 - fg);
-                        drow[2 * hd + j] = dcj * i * (1.0 - gg * gg);
-                        drow[3 * hd + j] = dh[j] * tc[j] * o * (1.0 - o);
-                        dc[j] = dcj * fg;
+            wide(
+                #[inline(always)]
+                || {
+                    for (s, ((((drow, gate), tc), dh), dc)) in rows {
+                        let prev = if t > 0 {
+                            &c_prev[s * hd..(s + 1) * hd]
+                        } else {
+                            &zeros[..]
+                        };
+                        for j in 0..hd {
+                            let (i, fg, gg, o) =
+                                (gate[j], gate[hd + j], gate[2 * hd + j], gate[3 * hd + j]);
+                            let dcj = dc[j] + dh[j] * o * (1.0 - tc[j] * tc[j]);
+                            drow[j] = dcj * gg * i * (1.0 - i);
+                            drow[hd + j] = dcj * prev[j] * fg * (1.0 - fg);
+                            drow[2 * hd + j] = dcj * i * (1.0 - gg * gg);
+                            drow[3 * hd + j] = dh[j] * tc[j] * o * (1.0 - o);
+                            dc[j] = dcj * fg;
+                        }
                     }
-                }
-            });
+                },
+            );
             if t > 0 {
                 let dgt = Mat::new(&dg[t * n * g4..][..n * g4], n, g4);
                 matmul(
                     &mut sc.dh,
                     hd,
                     dgt,
-                    Mat::new(&p[l.w_hh.clone()], g4, hd),
+                    Mat::new(&p[l.w_hh.clone()], hd, g4).t(),
                     false,
                     self.threads,
                 );
@@ -314,21 +313,22 @@ impl Pass {
         let x = Mat::new(&self.x, STACK * n, OBS_LEN);
         matmul(
             &mut grads[l.w_ih.clone()],
-            OBS_LEN,
-            all.t(),
-            x,
+            g4,
+            x.t(),
+            all,
             false,
             self.threads,
         );
         let later = Mat::new(&dg[n * g4..], (STACK - 1) * n, g4);
         let earlier = Mat::new(&self.h[..(STACK - 1) * n * hd], (STACK - 1) * n, hd);
+        let th = self.threads;
         matmul(
             &mut grads[l.w_hh.clone()],
-            hd,
-            later.t(),
-            earlier,
+            g4,
+            earlier.t(),
+            later,
             false,
-            self.threads,
+            th,
         );
         colsum(dg, g4, &mut grads[l.b_ih.clone()]);
         grads.copy_within(l.b_ih.clone(), l.b_hh.start);
@@ -353,7 +353,7 @@ fn stream_forward(
             y,
             l.out,
             xm,
-            Mat::new(&p[l.w.clone()], l.out, l.inp).t(),
+            Mat::new(&p[l.w.clone()], l.inp, l.out),
             false,
             threads,
         );
@@ -394,9 +394,9 @@ fn stream_backward(
         let x = if k == 0 { input } else { &outs[k - 1] };
         let dm = Mat::new(&d[..n * l.out], n, l.out);
         let x = Mat::new(&x[..n * l.inp], n, l.inp);
-        matmul(&mut grads[l.w.clone()], l.inp, dm.t(), x, false, threads);
+        matmul(&mut grads[l.w.clone()], l.out, x.t(), dm, false, threads);
         colsum(&d[..n * l.out], l.out, &mut grads[l.b.clone()]);
-        let w = Mat::new(&p[l.w.clone()], l.out, l.inp);
+        let w = Mat::new(&p[l.w.clone()], l.inp, l.out).t();
         if k == 0 {
             matmul(dinput, l.inp, dm, w, acc, threads);
         } else {
