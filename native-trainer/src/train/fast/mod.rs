@@ -29,7 +29,7 @@ use super::adam::AdamParams;
 use super::learner::{Batch, IMAGE_LEN, LearnConfig, Update, named_vars};
 use layout::{Layout, VECTOR_LEN};
 use net::{Input, Pass};
-use shard::Sharded;
+use shard::{Shard, Step, bounds};
 
 /// Adam over the flat buffer (the same update as `super::adam::Adam`).
 #[derive(Debug)]
@@ -46,7 +46,7 @@ const ADAM_CHUNK: usize = 1 << 15;
 impl FlatAdam {
     /// One step with the gradient that is the sum of `parts` (summed in order here, so
     /// the shards' gradients need no pass of their own).
-    fn step(&mut self, p: &mut [f32], parts: &[Vec<f32>]) {
+    fn step(&mut self, p: &mut [f32], parts: &[&[f32]]) {
         self.t += 1;
         let a = self.params;
         let t = i32::try_from(self.t).unwrap_or(i32::MAX);
@@ -71,23 +71,12 @@ impl FlatAdam {
 }
 
 /// `parts[0][at] + parts[1][at] + ...` into `out`.
-fn sum_into(out: &mut Vec<f32>, parts: &[Vec<f32>], at: Range<usize>) {
+fn sum_into(out: &mut Vec<f32>, parts: &[&[f32]], at: Range<usize>) {
     out.clear();
     out.extend_from_slice(&parts[0][at.clone()]);
     for part in &parts[1..] {
         ops::add_into(out, &part[at.clone()]);
     }
-}
-
-/// The forward passes of an update, kept apart so their activations coexist.
-#[derive(Debug, Default)]
-struct Passes {
-    target: Sharded,
-    next: Sharded,
-    now: Sharded,
-    act: Pass,
-    dq: Vec<f32>,
-    targets: Vec<f32>,
 }
 
 #[derive(Debug)]
@@ -97,7 +86,9 @@ pub struct FastLearner {
     online: Vec<f32>,
     target: Vec<f32>,
     adam: FlatAdam,
-    passes: Passes,
+    /// The update's shards, and the pass of batch-1 actions.
+    shards: Vec<Shard>,
+    act: Pass,
 }
 
 /// Shards of a batch, and threads of a batch-1 product: one per core.
@@ -177,7 +168,8 @@ impl FastLearner {
             },
             online,
             lay,
-            passes: Passes::default(),
+            shards: Vec::new(),
+            act: Pass::default(),
         })
     }
 
@@ -219,8 +211,7 @@ impl FastLearner {
     #[cfg(test)]
     pub fn q_values(&mut self, images: &[u8], vectors: &[f32], n: usize) -> Vec<f32> {
         let input = Input { images, vectors, n };
-        self.passes
-            .act
+        self.act
             .forward(&self.lay, &self.online, input, threads())
             .to_vec()
     }
@@ -236,92 +227,48 @@ impl FastLearner {
             vectors: obs.vectors.as_flattened(),
             n: 1,
         };
-        let q = self
-            .passes
-            .act
-            .forward(&self.lay, &self.online, input, threads());
+        let q = self.act.forward(&self.lay, &self.online, input, threads());
         Ok(argmax(q))
     }
 
-    /// The TD targets r + gamma (1 - done) Q_target(s', a*), a* by the online net (Double
-    /// DQN) or the target net, into `passes.targets`.
-    fn targets(&mut self, b: &Batch, n: usize) {
-        let next = Input {
-            images: &b.next_images,
-            vectors: &b.next_vectors,
-            n,
-        };
-        let ps = &mut self.passes;
-        let qt = ps.target.forward(&self.lay, &self.target, next, threads());
-        let qo = if self.cfg.double {
-            Some(ps.next.forward(&self.lay, &self.online, next, threads()))
-        } else {
-            None
-        };
-        let gamma = self.cfg.gamma as f32;
-        ps.targets.clear();
-        for i in 0..n {
-            let row = &qt[i * ACTION_COUNT..(i + 1) * ACTION_COUNT];
-            let next = match qo {
-                Some(qo) => row[argmax(&qo[i * ACTION_COUNT..(i + 1) * ACTION_COUNT])],
-                None => row.iter().copied().fold(f32::NEG_INFINITY, f32::max),
-            };
-            ps.targets
-                .push(b.rewards[i] + (next * b.not_done[i]) * gamma);
-        }
-    }
-
-    /// Loss and TD errors of a batch; leaves the online pass ready for the backward pass.
-    fn loss(&mut self, b: &Batch) -> Result<(f32, Vec<f32>)> {
+    /// Runs every shard of an update on `b`; returns the loss and the TD errors.
+    fn run(&mut self, b: &Batch, backward: bool) -> Result<(f32, Vec<f32>)> {
         let n = self.check(b)?;
-        self.targets(b, n);
-        let now = Input {
-            images: &b.images,
-            vectors: &b.vectors,
-            n,
+        let step = Step {
+            lay: &self.lay,
+            online: &self.online,
+            target: &self.target,
+            cfg: self.cfg,
+            batch: b,
+            backward,
         };
-        let q = self
-            .passes
-            .now
-            .forward(&self.lay, &self.online, now, threads());
-        let mut total = 0.0f32;
-        let mut td = Vec::with_capacity(n);
-        for i in 0..n {
-            let d = self.passes.targets[i] - q[i * ACTION_COUNT + b.actions[i] as usize];
-            let abs = d.abs();
-            let quad = abs.min(1.0);
-            total += (quad * quad * 0.5 + (abs - quad)) * b.weights[i];
-            td.push(d);
-        }
+        let k = threads().clamp(1, n);
+        self.shards.resize_with(k, Shard::default);
+        self.shards
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, shard)| shard.run(&step, bounds(n, k, i)));
+        let total: f32 = self.shards.iter().map(|s| s.loss).sum();
+        let td = self
+            .shards
+            .iter()
+            .flat_map(|s| s.td.iter().copied())
+            .collect();
         Ok((total / n as f32, td))
     }
 
     #[cfg(test)]
     pub fn eval_loss(&mut self, b: &Batch) -> Result<f32> {
-        Ok(self.loss(b)?.0)
-    }
-
-    /// Gradients of the loss into the shards of `passes.now`, after [`Self::loss`].
-    fn gradients(&mut self, b: &Batch, td: &[f32]) {
-        let n = td.len();
-        let ps = &mut self.passes;
-        ps.dq.clear();
-        ps.dq.resize(n * ACTION_COUNT, 0.0);
-        for (i, d) in td.iter().enumerate() {
-            // d(huber)/d(q) = -clamp(td, -1, 1), weighted and averaged.
-            ps.dq[i * ACTION_COUNT + b.actions[i] as usize] =
-                -b.weights[i] * d.clamp(-1.0, 1.0) / n as f32;
-        }
-        ps.now.backward(&self.lay, &self.online, &ps.dq);
+        Ok(self.run(b, false)?.0)
     }
 
     /// The loss's gradient for every online parameter, by name.
     #[cfg(test)]
     pub fn gradients_map(&mut self, b: &Batch) -> Result<HashMap<String, Tensor>> {
-        let (_, td) = self.loss(b)?;
-        self.gradients(b, &td);
+        self.run(b, true)?;
+        let parts: Vec<&[f32]> = self.shards.iter().map(|s| &s.grads[..]).collect();
         let mut sum = Vec::new();
-        sum_into(&mut sum, &self.passes.now.grads, 0..self.lay.len);
+        sum_into(&mut sum, &parts, 0..self.lay.len);
         let mut out = HashMap::new();
         copy_out(&self.lay, &sum, "", &mut out)?;
         Ok(out)
@@ -329,18 +276,12 @@ impl FastLearner {
 
     /// One gradient step. A non-finite loss is an error and leaves the weights unchanged.
     pub fn update(&mut self, b: &Batch) -> Result<Update> {
-        let t0 = std::time::Instant::now();
-        let (loss, td) = self.loss(b)?;
+        let (loss, td) = self.run(b, true)?;
         if !loss.is_finite() {
             bail!("the loss is not finite ({loss})");
         }
-        let t1 = t0.elapsed();
-        self.gradients(b, &td);
-        let t2 = t0.elapsed();
-        self.adam.step(&mut self.online, &self.passes.now.grads);
-        if std::env::var("PROF").is_ok() {
-            eprintln!("loss {:?} grad {:?} adam {:?}", t1, t2, t0.elapsed());
-        }
+        let parts: Vec<&[f32]> = self.shards.iter().map(|s| &s.grads[..]).collect();
+        self.adam.step(&mut self.online, &parts);
         Ok(Update { loss, td })
     }
 

@@ -108,11 +108,6 @@ impl Pass {
         &self.q
     }
 
-    /// The last forward pass's Q-values.
-    pub fn q(&self) -> &[f32] {
-        &self.q
-    }
-
     fn lstm(&mut self, lay: &Layout, p: &[f32], vectors: &[f32]) {
         let (n, hd) = (self.n, lay.lstm.hidden);
         let g4 = 4 * hd;

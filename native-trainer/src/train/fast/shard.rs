@@ -1,73 +1,107 @@
-//! A pass split into shards of the batch, one per thread: each shard runs the whole network
-//! on its samples with single-threaded products (gemm's split of one small product costs
-//! more than it saves), and keeps its own gradients until Adam sums them in shard order.
+//! An update split into shards of the batch, one per thread. Every sample's TD target,
+//! loss term and gradient depend on that sample alone, so each shard runs the whole
+//! update on its samples (target and online passes on s', the online pass on s and its
+//! backward pass) with single-threaded products — gemm's split of one small product costs
+//! more than it saves — in one parallel region, and keeps its gradients until Adam sums
+//! them in shard order.
 
 use std::ops::Range;
 
 use ecodrive_core::agent::ACTION_COUNT;
-use rayon::prelude::*;
+use ecodrive_core::network::agent::argmax;
 
 use super::layout::{Layout, VECTOR_LEN};
 use super::net::{Input, Pass, Scratch};
+use crate::train::learner::{Batch, LearnConfig};
+
+/// What every shard of one update reads.
+#[derive(Debug, Clone, Copy)]
+pub struct Step<'a> {
+    pub lay: &'a Layout,
+    pub online: &'a [f32],
+    pub target: &'a [f32],
+    pub cfg: LearnConfig,
+    pub batch: &'a Batch,
+    /// Also compute the gradients (false: the loss alone).
+    pub backward: bool,
+}
 
 #[derive(Debug, Default)]
-pub struct Sharded {
-    shards: Vec<Pass>,
-    scratch: Vec<Scratch>,
-    /// Each shard's gradient of every parameter.
-    pub grads: Vec<Vec<f32>>,
-    q: Vec<f32>,
-    n: usize,
+pub struct Shard {
+    target: Pass,
+    next: Pass,
+    now: Pass,
+    scratch: Scratch,
+    dq: Vec<f32>,
+    /// This shard's gradient of the whole batch's loss, for every parameter.
+    pub grads: Vec<f32>,
+    /// Its samples' TD errors, and the sum of their weighted Huber terms.
+    pub td: Vec<f32>,
+    pub loss: f32,
 }
 
 /// Samples of shard `i` of `k` over `n`.
-fn bounds(n: usize, k: usize, i: usize) -> Range<usize> {
+pub fn bounds(n: usize, k: usize, i: usize) -> Range<usize> {
     i * n / k..(i + 1) * n / k
 }
 
-impl Sharded {
-    /// Q-values `[n, 13]` of `input` in `shards` shards (at most one per sample).
-    pub fn forward(&mut self, lay: &Layout, p: &[f32], input: Input, shards: usize) -> &[f32] {
-        let n = input.n;
-        let k = shards.clamp(1, n.max(1));
-        self.n = n;
-        self.shards.resize_with(k, Pass::default);
-        let image = input.images.len().checked_div(n).unwrap_or(0);
-        self.shards
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(i, pass)| {
-                let r = bounds(n, k, i);
-                let sub = Input {
-                    images: &input.images[r.start * image..r.end * image],
-                    vectors: &input.vectors[r.start * VECTOR_LEN..r.end * VECTOR_LEN],
-                    n: r.len(),
-                };
-                pass.forward(lay, p, sub, 1);
-            });
-        self.q.clear();
-        for pass in &self.shards {
-            self.q.extend_from_slice(pass.q());
-        }
-        &self.q
+fn input<'a>(images: &'a [u8], vectors: &'a [f32], n: usize, r: &Range<usize>) -> Input<'a> {
+    let image = images.len().checked_div(n).unwrap_or(0);
+    Input {
+        images: &images[r.start * image..r.end * image],
+        vectors: &vectors[r.start * VECTOR_LEN..r.end * VECTOR_LEN],
+        n: r.len(),
     }
+}
 
-    /// Each shard's gradients into [`Sharded::grads`] for `dq = dLoss/dQ` `[n, 13]`
-    /// (the whole batch's loss), after [`Sharded::forward`].
-    pub fn backward(&mut self, lay: &Layout, p: &[f32], dq: &[f32]) {
-        let (n, k) = (self.n, self.shards.len());
-        self.grads.resize_with(k, Vec::new);
-        self.scratch.resize_with(k, Scratch::default);
-        self.shards
-            .par_iter_mut()
-            .zip(self.grads.par_iter_mut())
-            .zip(self.scratch.par_iter_mut())
-            .enumerate()
-            .for_each(|(i, ((pass, g), sc))| {
-                g.resize(lay.len, 0.0);
-                let r = bounds(n, k, i);
-                let dq = &dq[r.start * ACTION_COUNT..r.end * ACTION_COUNT];
-                pass.backward(lay, p, dq, g, sc);
-            });
+impl Shard {
+    /// The update's share of samples `r`.
+    pub fn run(&mut self, s: &Step, r: Range<usize>) {
+        let (b, n, lay) = (s.batch, s.batch.len(), s.lay);
+        let next = input(&b.next_images, &b.next_vectors, n, &r);
+        // TD targets r + gamma (1 - done) Q_target(s', a*), a* by the online net (Double
+        // DQN) or the target net.
+        let qt = self.target.forward(lay, s.target, next, 1);
+        let qo = if s.cfg.double {
+            Some(self.next.forward(lay, s.online, next, 1))
+        } else {
+            None
+        };
+        let gamma = s.cfg.gamma as f32;
+        let targets: Vec<f32> = (0..r.len())
+            .map(|k| {
+                let row = &qt[k * ACTION_COUNT..(k + 1) * ACTION_COUNT];
+                let best = match qo {
+                    Some(qo) => row[argmax(&qo[k * ACTION_COUNT..(k + 1) * ACTION_COUNT])],
+                    None => row.iter().copied().fold(f32::NEG_INFINITY, f32::max),
+                };
+                let i = r.start + k;
+                b.rewards[i] + (best * b.not_done[i]) * gamma
+            })
+            .collect();
+        let now = input(&b.images, &b.vectors, n, &r);
+        let q = self.now.forward(lay, s.online, now, 1);
+        self.td.clear();
+        self.loss = 0.0;
+        for (k, y) in targets.iter().enumerate() {
+            let i = r.start + k;
+            let d = y - q[k * ACTION_COUNT + b.actions[i] as usize];
+            let (abs, quad) = (d.abs(), d.abs().min(1.0));
+            self.loss += (quad * quad * 0.5 + (abs - quad)) * b.weights[i];
+            self.td.push(d);
+        }
+        if s.backward {
+            self.dq.clear();
+            self.dq.resize(r.len() * ACTION_COUNT, 0.0);
+            for (k, d) in self.td.iter().enumerate() {
+                let i = r.start + k;
+                // d(huber)/d(q) = -clamp(td, -1, 1), weighted and averaged over the batch.
+                self.dq[k * ACTION_COUNT + b.actions[i] as usize] =
+                    -b.weights[i] * d.clamp(-1.0, 1.0) / n as f32;
+            }
+            self.grads.resize(lay.len, 0.0);
+            self.now
+                .backward(lay, s.online, &self.dq, &mut self.grads, &mut self.scratch);
+        }
     }
 }
