@@ -101,12 +101,7 @@ impl Controller {
     pub fn command(&mut self, world: &World, p: &Perception) -> StepDecision {
         let cfg = world.config();
         let mode = self.manager.mode(p, cfg.ego.eb_decel);
-        // The lane-change request is one-shot: consumed at the decision's first step
-        // whoever drives; during a change the world would ignore it, so it is dropped.
-        let lateral = std::mem::take(&mut self.lateral_pending)
-            .then(|| self.action.lateral())
-            .flatten()
-            .filter(|_| world.ego_vehicle().is_some_and(|e| e.target.is_none()));
+        let lateral = self.take_lateral(world);
         let cmd = match mode {
             Mode::Emergency => EgoCommand {
                 accel: -cfg.ego.eb_decel,
@@ -149,6 +144,32 @@ impl Controller {
             overrides,
             dangerous: learned && overrides.any(),
         }
+    }
+
+    /// The learned action as the command, with no manager and no safety rules (raw
+    /// control, `EnvConfig::rules` off): its acceleration for the whole decision, its lane
+    /// change at the decision's first step (dropped during a change, as the world would).
+    pub fn command_raw(&mut self, world: &World) -> StepDecision {
+        let lane_change = self.take_lateral(world);
+        StepDecision {
+            cmd: EgoCommand {
+                accel: self.action.accel_fraction() * world.config().ego.max_accel,
+                lane_change,
+                emergency: false,
+            },
+            mode: Mode::Learned,
+            overrides: Overrides::default(),
+            dangerous: false,
+        }
+    }
+
+    /// The lane-change request is one-shot: consumed at the decision's first step whoever
+    /// drives; during a change the world would ignore it, so it is dropped.
+    fn take_lateral(&mut self, world: &World) -> Option<Side> {
+        std::mem::take(&mut self.lateral_pending)
+            .then(|| self.action.lateral())
+            .flatten()
+            .filter(|_| world.ego_vehicle().is_some_and(|e| e.target.is_none()))
     }
 
     fn log(&mut self, step: u64, mode: Mode, o: &Overrides) {

@@ -8,14 +8,17 @@ use rand_chacha::ChaCha8Rng;
 
 use super::action::Action;
 use super::controller::Event;
+use super::controller::StepDecision;
 use super::hybrid::Pilot;
 use super::manager::Mode;
 use super::obs::{Obs, Observer};
 use super::reward::{DecisionOutcome, RewardTerms, RewardWeights, lstr};
+use super::safety::Overrides;
 use crate::camera::Camera;
 use crate::config::{ValidConfig, WorldConfig};
 use crate::ego::sensors::{Perception, perceive};
 use crate::error::{Error, Result};
+use crate::policy::Policy;
 use crate::scenario::Scenario;
 use crate::world::{DT, EgoCommand, EgoStatus, RunMetrics, World};
 
@@ -29,6 +32,10 @@ pub struct EnvConfig {
     /// Render the front camera and put its select-stacked tensor in every observation (the
     /// paper's agent); off for vector-only ablations and fast tests.
     pub camera: bool,
+    /// The hybrid agent's decision manager and safety rules around the learned action (the
+    /// paper's agent). Off: raw control, the action is the ego's command (ablations of the
+    /// rules; the ego can then collide and enter on red).
+    pub rules: bool,
 }
 
 impl Default for EnvConfig {
@@ -38,6 +45,7 @@ impl Default for EnvConfig {
             weights: RewardWeights::default(),
             entry_speed_kph: [10.0, 50.0],
             camera: false,
+            rules: true,
         }
     }
 }
@@ -212,6 +220,26 @@ impl Env {
     /// Runs one decision with the learned action `action` (an index in 0..13).
     pub fn step(&mut self, action: usize) -> Result<Step> {
         let action = Action::try_from_index(action)?;
+        let driver = if self.cfg.rules {
+            Driver::Agent
+        } else {
+            Driver::Raw
+        };
+        self.decision(Some(action), driver)
+    }
+
+    /// Runs one decision with `policy` (IDM, GBTPA, ...) driving the ego at each of its
+    /// physics steps instead of the learned action, observed and rewarded as [`Env::step`].
+    /// A policy that drives a whole episode this way runs it exactly as
+    /// [`crate::policy::run_episode`] does (the same commands on the same world), so the
+    /// run's metrics equal evaluation's; its decisions are demonstrations for imitation.
+    /// `info.action` is the learned action nearest to what the policy did (its lane change,
+    /// else its mean acceleration rounded to the nearest of the 11 levels).
+    pub fn step_policy(&mut self, policy: &mut dyn Policy) -> Result<Step> {
+        self.decision(None, Driver::Policy(policy))
+    }
+
+    fn decision(&mut self, action: Option<Action>, mut driver: Driver) -> Result<Step> {
         let world = self
             .world
             .as_mut()
@@ -223,7 +251,8 @@ impl Env {
         let start = self
             .at
             .ok_or_else(|| Error::Env("the ego was never perceived".into()))?;
-        self.pilot.decide(action);
+        // A driven decision holds no learned action: the controller keeps idling on KEEP.
+        self.pilot.decide(action.unwrap_or(Action::KEEP));
         let mut mode_steps = [0u32; 4];
         let (mut overridden, mut physics_steps) = (false, 0);
         let (mut accel_sum, mut accel_n) = (0.0, 0u32);
@@ -231,7 +260,16 @@ impl Env {
         // The decision's physics steps, until the observer's clock calls the next decision
         // or the episode ends.
         let decided = loop {
-            let d = self.pilot.command(world, &p);
+            let d = match &mut driver {
+                Driver::Agent => self.pilot.command(world, &p),
+                Driver::Raw => self.pilot.command_raw(world),
+                Driver::Policy(policy) => StepDecision {
+                    cmd: policy.act(world)?,
+                    mode: Mode::Learned,
+                    overrides: Overrides::default(),
+                    dangerous: false,
+                },
+            };
             mode_steps[d.mode.index()] += 1;
             overridden |= d.dangerous;
             world.step(&d.cmd);
@@ -271,14 +309,24 @@ impl Env {
             .ok_or_else(|| Error::Env("the ego's run record is gone".into()))?;
         let collided = run.collisions > run0.collisions;
         let lane_change_started = run.lane_changes > run0.lane_changes;
+        let a = if accel_n > 0 {
+            accel_sum / f64::from(accel_n)
+        } else {
+            0.0
+        };
+        let action = action.unwrap_or_else(|| {
+            let turn = world.ego_vehicle().filter(|_| lane_change_started);
+            match turn.and_then(|e| e.target.map(|t| t < e.lane)) {
+                // Lane 0 is the leftmost.
+                Some(true) => Action::LEFT,
+                Some(false) => Action::RIGHT,
+                None => nearest_accel(a / self.cfg.world.ego.max_accel),
+            }
+        });
         let outcome = DecisionOutcome {
             v: end.v,
             v_limit: self.cfg.world.road.speed_limit,
-            a: if accel_n > 0 {
-                accel_sum / f64::from(accel_n)
-            } else {
-                0.0
-            },
+            a,
             d_r: end.d_r,
             phase: end.phase,
             remaining: end.remaining,
@@ -309,4 +357,21 @@ impl Env {
             },
         })
     }
+}
+
+/// Who drives the ego's physics steps in a decision.
+enum Driver<'a> {
+    /// The hybrid agent: the manager and the safety rules around the learned action.
+    Agent,
+    /// The learned action as the command (`EnvConfig::rules` off).
+    Raw,
+    /// A whole policy ([`Env::step_policy`]).
+    Policy(&'a mut dyn Policy),
+}
+
+/// The acceleration action (0..=10, steps of 0.2 a_max from +1 down to -1) nearest to
+/// `fraction` of a_max.
+fn nearest_accel(fraction: f64) -> Action {
+    let k = ((1.0 - fraction.clamp(-1.0, 1.0)) * 5.0).round() as usize;
+    Action::from_index(k).unwrap_or(Action::KEEP)
 }

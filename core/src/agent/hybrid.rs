@@ -71,6 +71,11 @@ impl Pilot {
         self.controller.command(world, p)
     }
 
+    /// The learned action as the command, without the rules (raw control).
+    pub fn command_raw(&mut self, world: &World) -> StepDecision {
+        self.controller.command_raw(world)
+    }
+
     pub fn controller(&self) -> &Controller {
         &self.controller
     }

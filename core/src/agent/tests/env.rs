@@ -182,3 +182,68 @@ fn camera_observations_are_the_kept_frames_stacked() {
     let mut env = Env::new(EnvConfig::default()).unwrap();
     assert!(env.reset(3, None).unwrap().image.is_none());
 }
+
+#[test]
+fn without_the_rules_the_action_is_the_command_and_the_ego_can_collide() {
+    // A vehicle standing 60 m ahead in the ego's lane: full throttle runs into it unless
+    // the safety rules brake.
+    let mut cfg = quiet();
+    cfg.world.initial.push(InitialVehicle {
+        kind: crate::world::VehicleType::F,
+        lane: 2,
+        x: 60.0,
+        v: 0.0,
+        lane_changes: false,
+    });
+    let full = FixedAction(Action::FULL_ACCEL);
+    let mut ruled = Env::new(cfg.clone()).unwrap();
+    let safe = run(&mut ruled, "C0S50", full);
+    assert!(!safe.iter().any(|s| s.info.collided));
+    cfg.rules = false;
+    let mut raw = Env::new(cfg).unwrap();
+    let steps = run(&mut raw, "C0S50", full);
+    let last = steps.last().unwrap();
+    assert!(last.terminated && last.info.collided, "{:?}", last.info);
+    assert!(
+        steps
+            .iter()
+            .all(|s| !s.info.overridden && s.info.events.is_empty())
+    );
+}
+
+#[test]
+fn a_policy_driving_the_environment_runs_exactly_as_in_evaluation() {
+    use crate::baselines::{GraphPolicy, IdmPolicy};
+    let cfg = EnvConfig::default();
+    let make = |graph: bool| -> Box<dyn crate::Policy> {
+        if graph {
+            Box::new(GraphPolicy::new(&cfg.world).unwrap())
+        } else {
+            Box::new(IdmPolicy::new())
+        }
+    };
+    let mut env = Env::new(cfg.clone()).unwrap();
+    for (name, seed) in [("C30S20", 1), ("C0S50", 3)] {
+        let s = scenario(name);
+        for graph in [false, true] {
+            let mut policy = make(graph);
+            env.reset(seed, Some(s)).unwrap();
+            let last = loop {
+                let step = env.step_policy(policy.as_mut()).unwrap();
+                if step.terminated || step.truncated {
+                    break step;
+                }
+            };
+            let mut world = World::new(
+                &cfg.world,
+                Some(s.entry()),
+                &mut ChaCha8Rng::seed_from_u64(seed),
+            )
+            .unwrap();
+            run_episode(&mut world, make(graph).as_mut(), |_| {}).unwrap();
+            let m = world.ego_run().unwrap().metrics();
+            assert_eq!(last.info.metrics, m, "{name} seed {seed} graph {graph}");
+            assert!(m.completed);
+        }
+    }
+}
