@@ -13,15 +13,15 @@ EXPERIMENT_OUT ?= runs/experiment
 # why); `make experiment EXPERIMENT_REWARD=` trains with the paper's weights.
 EXPERIMENT_REWARD ?= energy=0.35
 
-.PHONY: test deps check native wasm browser page pkg demo experiment bench
+.PHONY: test deps check native wasm browser page pkg demo experiment bench python python-test
 
-## Everything CI checks: lint, native tests, wasm build, browser tests; each step installs
-## what it is missing.
-test: check native wasm browser page
+## Everything CI checks: lint, native tests, wasm build, browser tests, the Python package's
+## tests; each step installs what it is missing.
+test: check native wasm browser page python-test
 
 ## Every tool any target uses (the union of the steps below); `make test` needs no more.
 deps:
-	$(DEPS) wasm32 wasm-bindgen wasm-pack chromium chromedriver playwright python3
+	$(DEPS) wasm32 wasm-bindgen wasm-pack chromium chromedriver playwright python3 python-venv
 
 check:
 	$(DEPS) wasm32
@@ -76,3 +76,20 @@ experiment:
 ## Benchmarks (figures in docs/).
 bench:
 	$(CARGO) bench -p ecodrive-core
+
+## The Python package (python/, docs/python.md): a release build installed, editable, into
+## the virtual environment $(VENV), created with maturin, Gymnasium, numpy and pytest when
+## missing (about 2 minutes the first time on 2 cores, seconds after).
+VENV ?= python/.venv
+export ECODRIVE_VENV := $(abspath $(VENV))
+python:
+	$(DEPS) python3 python-venv
+	cd python
+	VIRTUAL_ENV=$(ECODRIVE_VENV) $(ECODRIVE_VENV)/bin/maturin develop --release
+	echo "python: ecodrive installed into $(VENV); activate it with 'source $(VENV)/bin/activate'"
+
+## The Python package's tests: Gymnasium's checker, determinism, the vector env, and parity
+## with `ecodrive eval` (whose binary it builds at the test profile, as `make native` does).
+python-test: python
+	$(CARGO) build --profile test -p ecodrive-trainer --bin ecodrive
+	ECODRIVE_BIN=$(CURDIR)/target/debug/ecodrive $(ECODRIVE_VENV)/bin/python -m pytest -q python/tests

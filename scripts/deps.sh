@@ -12,10 +12,16 @@
 #   chromedriver  Debian's ChromeDriver (apt-get)
 #   playwright    Node and npm (apt-get), then tests/page's playwright-core (npm ci)
 #   python3       Python 3 (apt-get), the demo's static server
+#   python-venv   the Python package's virtual environment ($ECODRIVE_VENV, default
+#                 python/.venv) with maturin, Gymnasium, numpy and pytest (pip); Debian's
+#                 python3-venv first where Python lacks the venv module
 set -euo pipefail
 
 root=$(cd "${BASH_SOURCE[0]%/*}/.." && pwd)
 cargo=${CARGO:-cargo}
+venv=${ECODRIVE_VENV:-$root/python/.venv}
+# What `make python` builds with and `make python-test` runs (pyproject.toml's ranges).
+venv_packages=("maturin>=1.9,<2" "gymnasium>=1.1,<2" "numpy>=1.24" "pytest")
 
 say() { printf 'deps: %s\n' "$*"; }
 die() { printf 'deps: %s\n' "$*" >&2; exit 1; }
@@ -43,6 +49,12 @@ has_wasm32() {
 
 has_wasm_bindgen() { [[ "$(wasm-bindgen --version 2>/dev/null || true)" == "wasm-bindgen $1" ]]; }
 
+has_venv_module() { python3 -c 'import venv, ensurepip' >/dev/null 2>&1; }
+
+has_venv_packages() {
+  [[ -x $venv/bin/python ]] && "$venv/bin/python" -c 'import maturin, gymnasium, numpy, pytest' >/dev/null 2>&1
+}
+
 has_playwright() {
   command -v node >/dev/null && (cd "$root/tests/page" && node -e "require.resolve('playwright-core')") >/dev/null 2>&1
 }
@@ -63,7 +75,7 @@ need_on_path() {
   command -v "$1" >/dev/null || die "$1 was installed but is not on PATH ($PATH); cargo installs into ~/.cargo/bin"
 }
 
-known=" wasm32 wasm-bindgen wasm-pack chromium chromedriver playwright python3 "
+known=" wasm32 wasm-bindgen wasm-pack chromium chromedriver playwright python3 python-venv "
 (($#)) || die "usage: scripts/deps.sh TOOL... (TOOL:${known% })"
 # Every name is checked before anything is installed: a typo installs nothing.
 for want in "$@"; do
@@ -73,6 +85,7 @@ done
 apt=()      # Debian packages to install, in one apt-get run
 present=()  # what was already there, for one summary line
 playwright=0
+python_venv=0
 for want in "$@"; do
   case $want in
     wasm32)
@@ -117,6 +130,18 @@ for want in "$@"; do
       fi
       ;;
     python3) command -v python3 >/dev/null && present+=(python3) || apt+=(python3) ;;
+    python-venv)
+      if has_venv_packages; then
+        present+=("python venv ($venv)")
+      else
+        if ! command -v python3 >/dev/null && [[ " ${apt[*]} " != *" python3 "* ]]; then
+          apt+=(python3)
+        fi
+        # Debian splits the venv module (ensurepip) out of python3.
+        has_venv_module || apt+=(python3-venv)
+        python_venv=1
+      fi
+      ;;
   esac
 done
 
@@ -128,6 +153,7 @@ if ((${#apt[@]})); then
     case $p in
       chromium-driver) need_on_path chromedriver ;;
       nodejs) need_on_path node ;;
+      python3-venv) has_venv_module || die "apt-get installed python3-venv but python3 has no venv module" ;;
       *) need_on_path "$p" ;;
     esac
   done
@@ -137,6 +163,16 @@ if ((playwright)); then
   say "installing tests/page's playwright-core with npm ci (first use only: a few seconds)"
   (cd "$root/tests/page" && npm ci --no-audit --no-fund)
   has_playwright || die "npm ci ran but playwright-core does not resolve in tests/page"
+fi
+
+if ((python_venv)); then
+  if [[ ! -x $venv/bin/python ]]; then
+    say "creating the Python virtual environment $venv"
+    python3 -m venv "$venv"
+  fi
+  say "installing ${venv_packages[*]} into $venv with pip (first use only: about 30 s)"
+  "$venv/bin/pip" install --quiet --disable-pip-version-check "${venv_packages[@]}"
+  has_venv_packages || die "pip ran but $venv/bin/python cannot import maturin, gymnasium, numpy and pytest"
 fi
 
 if ((${#present[@]})); then

@@ -64,7 +64,8 @@ fn each_target_installs_its_own_tools_before_using_them() {
     let with =
         |extra: &[&str]| -> BTreeSet<String> { pkg.iter().cloned().chain(set(extra)).collect() };
     // (target, the tools it installs, a command that must come after the install step)
-    let cases: [(&str, BTreeSet<String>, Option<&str>); 9] = [
+    let python = set(&["python3", "python-venv"]);
+    let cases: [(&str, BTreeSet<String>, Option<&str>); 11] = [
         ("pkg", pkg.clone(), Some("wasm-pack build")),
         // The demo serves the page for your own browser: no Chromium, no Node.
         ("demo", with(&["python3"]), Some("serve.py")),
@@ -89,6 +90,9 @@ fn each_target_installs_its_own_tools_before_using_them() {
             Some("--target wasm32-unknown-unknown"),
         ),
         ("native", set(&[]), None),
+        // The Python package: Python, its venv and pip's packages, nothing for the browser.
+        ("python", python.clone(), Some("maturin develop")),
+        ("python-test", python.clone(), Some("pytest")),
         // Training, evaluation and benchmarks need nothing but cargo.
         ("experiment", set(&[]), None),
         ("bench", set(&[]), None),
@@ -104,7 +108,7 @@ fn each_target_installs_its_own_tools_before_using_them() {
                 "make {target} runs `{cmd}` before installing: {lines:#?}"
             );
         }
-        if ["check", "native", "wasm", "browser", "page"].contains(target) {
+        if ["check", "native", "wasm", "browser", "page", "python-test"].contains(target) {
             all.extend(want.iter().cloned());
         }
     }
@@ -113,7 +117,7 @@ fn each_target_installs_its_own_tools_before_using_them() {
     assert_eq!(tools(&recipe("test")), all);
     assert_eq!(
         tools(&recipe("deps")),
-        with(&["chromium", "chromedriver", "playwright", "python3"])
+        with(&["chromium", "chromedriver", "playwright", "python3", "python-venv"])
     );
 }
 
@@ -181,7 +185,11 @@ esac
 [[ $1 == install && ${{DEBIAN_FRONTEND:-}} == noninteractive ]] || exit 1
 shift 3
 for p in "$@"; do
-  case $p in chromium-driver) p=chromedriver ;; nodejs) p=node ;; esac
+  case $p in
+    chromium-driver) p=chromedriver ;;
+    nodejs) p=node ;;
+    python3-venv) : >"$F/ensurepip"; continue ;;
+  esac
   set -- "$p"; {add}
 done"#
             ),
@@ -192,9 +200,22 @@ done"#
             r#"while [[ $1 == *=* ]]; do export "$1"; shift; done; exec "$@""#,
         );
         // What the installers install. node resolves playwright-core once npm ci ran.
-        for tool in ["wasm-pack", "chromium", "chromedriver", "python3"] {
+        for tool in ["wasm-pack", "chromium", "chromedriver"] {
             fake(&store, tool, "");
         }
+        // Debian's python3 without python3-venv has no ensurepip; `-m venv DIR` gives DIR a
+        // python that imports the packages once its pip installed them.
+        fake(
+            &store,
+            "python3",
+            r#"case $1 in
+  -c) [[ -e "$F/ensurepip" ]] ;;
+  -m) [[ $2 == venv && -e "$F/ensurepip" ]] && mkdir -p "$3/bin" && cp "$F/store/venv-python" "$3/bin/python" && cp "$F/store/pip" "$3/bin/pip" ;;
+  *) exit 1 ;;
+esac"#,
+        );
+        fake(&store, "venv-python", r#"[[ $1 == -c && -e "$F/pip-done" ]]"#);
+        fake(&store, "pip", r#"[[ $1 == install ]] && : >"$F/pip-done""#);
         fake(&store, "wasm-bindgen", "");
         fake(
             &store,
@@ -214,6 +235,7 @@ done"#
             .args(tools)
             .env_clear()
             .env("PATH", self.dir.join("bin"))
+            .env("ECODRIVE_VENV", self.dir.join("venv"))
             .output()
             .unwrap();
         let log = fs::read_to_string(self.dir.join("log")).unwrap();
@@ -221,6 +243,8 @@ done"#
             .lines()
             .filter(|l| !l.starts_with("rustc ") && !l.ends_with(" --version"))
             .filter(|l| !l.starts_with("node -e"))
+            // The venv's import check, and python3's venv-module check.
+            .filter(|l| !l.starts_with("venv-python -c") && !l.starts_with("python3 -c"))
             .map(str::to_owned)
             .collect();
         (out, calls)
@@ -264,8 +288,28 @@ fn a_fresh_machine_gets_what_each_target_asks_for_once() {
             format!("apt-get install -y -qq {pkgs}"),
         ]
     };
-    let cases: [(&str, Vec<String>); 3] = [
+    let machine_venv = |name: &str| {
+        std::env::temp_dir()
+            .join(format!("ecodrive-install-{}-{name}", std::process::id()))
+            .join("venv")
+    };
+    let venv = machine_venv("python");
+    let pip = |pkgs: &str| {
+        [
+            format!("python3 -m venv {}", venv.display()),
+            format!("pip install --quiet --disable-pip-version-check {pkgs}"),
+        ]
+    };
+    let cases: [(&str, Vec<String>); 4] = [
         ("pkg", cargo_installs.to_vec()),
+        (
+            "python",
+            [
+                &apt("python3 python3-venv")[..],
+                &pip("maturin>=1.9,<2 gymnasium>=1.1,<2 numpy>=1.24 pytest"),
+            ]
+            .concat(),
+        ),
         ("demo", [&cargo_installs[..], &apt("python3")].concat()),
         (
             "page",
