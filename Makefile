@@ -89,7 +89,9 @@ python:
 	echo "python: ecodrive installed into $(VENV); activate it with 'source $(VENV)/bin/activate'"
 
 ## The Python package's tests: Gymnasium's checker, determinism, the vector env, and parity
-## with `ecodrive eval` (whose binary it builds at the test profile, as `make native` does).
+## with `ecodrive eval`, whose binary `make native`'s build holds: the same cargo command
+## (with --no-run) is a no-op after it, where a narrower `cargo build` would rebuild the
+## trainer with other features.
 python-test: python
-	$(CARGO) build --profile test -p ecodrive-trainer --bin ecodrive
+	$(CARGO) test --workspace --no-run
 	ECODRIVE_BIN=$(CURDIR)/target/debug/ecodrive $(ECODRIVE_VENV)/bin/python -m pytest -q python/tests

@@ -170,7 +170,7 @@ if ((python_venv)); then
     say "creating the Python virtual environment $venv"
     python3 -m venv "$venv"
   fi
-  say "installing ${venv_packages[*]} into $venv with pip (first use only: about 30 s)"
+  say "installing ${venv_packages[*]} into $venv with pip (first use only: about 15 s)"
   "$venv/bin/pip" install --quiet --disable-pip-version-check "${venv_packages[@]}"
   has_venv_packages || die "pip ran but $venv/bin/python cannot import maturin, gymnasium, numpy and pytest"
 fi

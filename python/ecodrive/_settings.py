@@ -3,6 +3,7 @@ hands back, read as numpy arrays without copying them again."""
 
 from __future__ import annotations
 
+import inspect
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -71,6 +72,7 @@ class Settings:
 
     @staticmethod
     def of(
+        *,
         camera: bool = True,
         rules: bool = True,
         scenario: str | None = None,
@@ -80,6 +82,7 @@ class Settings:
         reward_weights: Mapping[str, float] | None = None,
         entry_speed_kph: tuple[float, float] | None = None,
     ) -> Settings:
+        """The environments' options (IntersectionEnv's docstring says what each does)."""
         text = None
         if config is not None:
             with open(config, encoding="utf-8") as f:
@@ -108,6 +111,15 @@ class Settings:
             entry_speed_kph=entry_speed_kph,
         )
 
+    @staticmethod
+    def checked(options: dict[str, Any]) -> Settings:
+        """`Settings.of(**options)`, an unknown option named as such."""
+        known = [p for p in inspect.signature(Settings.of).parameters]
+        unknown = sorted(set(options) - set(known))
+        if unknown:
+            raise TypeError(f"unknown option(s) {unknown}: the options are {known}")
+        return Settings.of(**options)
+
     def batch(self, n: int) -> _ecodrive.Batch:
         return _ecodrive.Batch(
             n,
@@ -120,12 +132,32 @@ class Settings:
         )
 
 
-def check_options(options: Mapping[str, Any] | None) -> dict[str, Any]:
-    options = dict(options or {})
-    unknown = sorted(set(options) - set(RESET_OPTIONS))
-    if unknown:
-        raise ValueError(f"unknown reset option(s) {unknown}: the options are {list(RESET_OPTIONS)}")
-    return options
+class Episodes:
+    """The entry and traffic seed of the coming episodes: the constructor's, changed by
+    reset options, which hold for the episodes after them too."""
+
+    def __init__(self, settings: Settings):
+        self.scenario = settings.scenario
+        self.traffic_seed = settings.traffic_seed
+
+    def update(self, options: Mapping[str, Any] | None) -> None:
+        options = dict(options or {})
+        unknown = sorted(set(options) - set(RESET_OPTIONS))
+        if unknown:
+            raise ValueError(
+                f"unknown reset option(s) {unknown}: the options are {list(RESET_OPTIONS)}"
+            )
+        if "scenario" in options:
+            self.scenario = scenario_name(options["scenario"])
+        if "traffic_seed" in options:
+            self.traffic_seed = checked_seed(options["traffic_seed"])
+
+    def seed(self, rng: np.random.Generator) -> int:
+        """The next episode's traffic seed: the fixed one, else a draw from `rng` (the
+        environment's np_random)."""
+        if self.traffic_seed is not None:
+            return self.traffic_seed
+        return int(rng.integers(SEED_BOUND))
 
 
 class Outputs:

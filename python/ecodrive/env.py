@@ -4,25 +4,13 @@ class cannot subclass `gymnasium.Env`."""
 
 from __future__ import annotations
 
-import os
-from collections.abc import Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ._settings import (
-    ACTIONS,
-    FRAME_SHAPE,
-    SEED_BOUND,
-    Outputs,
-    Settings,
-    check_options,
-    observation_space,
-    checked_seed,
-    scenario_name,
-)
+from ._settings import ACTIONS, FRAME_SHAPE, Episodes, Outputs, Settings, observation_space
 
 # One decision is decision_every = 4 physics steps of 0.02 s: 12.5 decisions per second.
 RENDER_FPS = 12.5
@@ -34,7 +22,7 @@ class IntersectionEnv(gym.Env):
     actions (0..=10: accelerations +1.0 .. -1.0 x 3 m/s^2; 11/12: lane change left/right),
     rewarded with the LSTR reward.
 
-    Args:
+    Args (keywords):
         render_mode: None or "rgb_array" (`render()` returns the 320x160 camera frame).
         camera: observe the select-stacked camera (12, 80, 80) besides the vector.
         rules: the hybrid agent's decision manager and safety rules (off: raw control,
@@ -58,27 +46,13 @@ class IntersectionEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
 
-    def __init__(
-        self,
-        render_mode: str | None = None,
-        camera: bool = True,
-        rules: bool = True,
-        scenario: str | None = None,
-        traffic_seed: int | None = None,
-        config: str | os.PathLike | None = None,
-        demand: float | Sequence[float] | None = None,
-        reward_weights: Mapping[str, float] | None = None,
-        entry_speed_kph: tuple[float, float] | None = None,
-    ):
+    def __init__(self, render_mode: str | None = None, **options: Any):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or 'rgb_array', not {render_mode!r}")
         self.render_mode = render_mode
-        self.settings = Settings.of(
-            camera, rules, scenario, traffic_seed, config, demand, reward_weights, entry_speed_kph
-        )
+        self.settings = Settings.checked(options)
         self._batch = self.settings.batch(1)
-        self._scenario = self.settings.scenario
-        self._traffic_seed = self.settings.traffic_seed
+        self._episodes = Episodes(self.settings)
         self._seed: int | None = None
         self._done = True
         self.observation_space = observation_space(self.settings.camera)
@@ -88,15 +62,9 @@ class IntersectionEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         super().reset(seed=seed)
-        options = check_options(options)
-        if "scenario" in options:
-            self._scenario = scenario_name(options["scenario"])
-        if "traffic_seed" in options:
-            self._traffic_seed = checked_seed(options["traffic_seed"])
-        seed = self._traffic_seed
-        if seed is None:
-            seed = int(self.np_random.integers(SEED_BOUND))
-        out = Outputs(self._batch.reset([0], [seed], self._scenario), 1)
+        self._episodes.update(options)
+        seed = self._episodes.seed(self.np_random)
+        out = Outputs(self._batch.reset([0], [seed], self._episodes.scenario), 1)
         self._seed, self._done = seed, False
         return out.obs(0), self._reset_info(out)
 

@@ -7,8 +7,7 @@ Sub-environment i behaves bit for bit as an `IntersectionEnv` reset with seed `s
 
 from __future__ import annotations
 
-import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -18,22 +17,13 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from ._settings import (
-    ACTIONS,
-    FRAME_SHAPE,
-    SEED_BOUND,
-    Outputs,
-    Settings,
-    check_options,
-    observation_space,
-    checked_seed,
-    scenario_name,
-)
+from ._settings import ACTIONS, FRAME_SHAPE, Episodes, Outputs, Settings, observation_space
 from .env import RENDER_FPS
 
 
 class VectorEnv(gym.vector.VectorEnv):
-    """`num_envs` `IntersectionEnv`s (same options, see there) stepped in one Rust call.
+    """`num_envs` `IntersectionEnv`s (the same keyword options, see there) stepped in one
+    Rust call.
 
     `step(actions)` takes an int array of shape (num_envs,); observations, rewards and
     flags come back as batched arrays, `info` as Gymnasium's vector info (an array per key
@@ -49,31 +39,16 @@ class VectorEnv(gym.vector.VectorEnv):
         "autoreset_mode": AutoresetMode.NEXT_STEP,
     }
 
-    def __init__(
-        self,
-        num_envs: int,
-        render_mode: str | None = None,
-        camera: bool = True,
-        rules: bool = True,
-        scenario: str | None = None,
-        traffic_seed: int | None = None,
-        config: str | os.PathLike | None = None,
-        demand: float | Sequence[float] | None = None,
-        reward_weights: Mapping[str, float] | None = None,
-        entry_speed_kph: tuple[float, float] | None = None,
-    ):
+    def __init__(self, num_envs: int, render_mode: str | None = None, **options: Any):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a whole number >= 1, not {num_envs!r}")
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or 'rgb_array', not {render_mode!r}")
         self.num_envs = int(num_envs)
         self.render_mode = render_mode
-        self.settings = Settings.of(
-            camera, rules, scenario, traffic_seed, config, demand, reward_weights, entry_speed_kph
-        )
+        self.settings = Settings.checked(options)
         self._batch = self.settings.batch(self.num_envs)
-        self._scenario = self.settings.scenario
-        self._traffic_seed = self.settings.traffic_seed
+        self._episodes = Episodes(self.settings)
         self.single_observation_space = observation_space(self.settings.camera)
         self.single_action_space = spaces.Discrete(ACTIONS)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -93,7 +68,6 @@ class VectorEnv(gym.vector.VectorEnv):
         (environment i gets `seed + i`), one seed per environment, or None."""
         options = dict(options or {})
         mask = options.pop("reset_mask", None)
-        options = check_options(options)
         if seed is None or isinstance(seed, (int, np.integer)):
             seeds = [None if seed is None else int(seed) + i for i in range(self.num_envs)]
         else:
@@ -108,10 +82,7 @@ class VectorEnv(gym.vector.VectorEnv):
                 f"options['reset_mask'] must be a bool array of shape ({self.num_envs},) "
                 "with at least one True"
             )
-        if "scenario" in options:
-            self._scenario = scenario_name(options["scenario"])
-        if "traffic_seed" in options:
-            self._traffic_seed = checked_seed(options["traffic_seed"])
+        self._episodes.update(options)
         envs = [int(i) for i in np.flatnonzero(mask)]
         for i in envs:
             # As gymnasium.Env.reset: a seed reseeds, no seed keeps (or first creates) it.
@@ -119,7 +90,8 @@ class VectorEnv(gym.vector.VectorEnv):
                 self._rngs[i], _ = seeding.np_random(seeds[i])
         if seed is not None and isinstance(seed, (int, np.integer)):
             self._np_random, self._np_random_seed = seeding.np_random(int(seed))
-        out = Outputs(self._batch.reset(envs, [self._next_seed(i) for i in envs], self._scenario), self.num_envs)
+        traffic = [self._next_seed(i) for i in envs]
+        out = Outputs(self._batch.reset(envs, traffic, self._episodes.scenario), self.num_envs)
         self._autoreset[mask] = False
         self._started = True
         return out.obs(), self._infos(out)
@@ -150,13 +122,9 @@ class VectorEnv(gym.vector.VectorEnv):
         )
 
     def _next_seed(self, i: int) -> int:
-        """Environment i's next traffic seed: the fixed one, else a draw from its own
-        np_random (the draw `IntersectionEnv.reset` makes)."""
-        seed = self._traffic_seed
-        if seed is None:
-            rng = self._rngs[i]
-            assert rng is not None
-            seed = int(rng.integers(SEED_BOUND))
+        """Environment i's next traffic seed, drawn from its own np_random as
+        `IntersectionEnv.reset` draws it."""
+        seed = self._episodes.seed(self._rngs[i])
         self._seeds[i] = seed
         return seed
 

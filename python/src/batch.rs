@@ -6,14 +6,14 @@
 use ecodrive_core::agent::{Env, EnvConfig, Mode, Step};
 use ecodrive_core::baselines::{GraphPolicy, IdmPolicy};
 use ecodrive_core::camera::Camera;
-use ecodrive_core::world::DT;
+use ecodrive_core::world::{DT, RunMetrics};
 use ecodrive_core::{Error, Policy, Result, Scenario};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyByteArray, PyTuple};
 use rayon::prelude::*;
 
-use crate::py_err;
+use crate::{py_err, py_err_at};
 
 /// The info columns, in the order of each row of the info buffer, with the kind Python
 /// gives them: `f` float, `i` integer, `b` bool. Reward terms are unweighted (the reward is
@@ -137,50 +137,31 @@ impl Slot {
         self.terminated = false;
         self.truncated = false;
         self.info = [0.0; INFO_LEN];
-        let tail = [
-            m.energy_kj,
-            m.energy_regen_kj,
-            m.travel_time_s,
-            f64::from(m.stops),
-            f64::from(m.lane_changes),
-            f64::from(m.collisions),
-            f64::from(m.red_light_violations),
-            f64::from(u8::from(m.completed)),
-            run.entry_speed,
-        ];
-        self.info[6..15].copy_from_slice(&tail);
+        self.info[RUN].copy_from_slice(&run_values(&m));
+        self.info[RUN.end] = run.entry_speed;
         // No decision yet: no action.
         self.info[18] = -1.0;
-        self.set_entry(entry, world.ego_entry_delay() as f64 * DT);
+        let delay_s = world.ego_entry_delay() as f64 * DT;
+        self.info[ENTRY].copy_from_slice(&[entry.cycle_second, entry.speed_kph, delay_s]);
         Ok(())
     }
 
-    fn set_entry(&mut self, entry: Scenario, delay_s: f64) {
-        self.info[21..24].copy_from_slice(&[entry.cycle_second, entry.speed_kph, delay_s]);
-    }
-
     fn record(&mut self, s: &Step) {
-        let (t, m, i) = (&s.info.terms, &s.info.metrics, &s.info);
+        let (t, i) = (&s.info.terms, &s.info);
         self.reward = s.reward;
         self.terminated = s.terminated;
         self.truncated = s.truncated;
-        let flag = |b: bool| f64::from(u8::from(b));
         let rule_steps = i.physics_steps as u32 - i.steps_in(Mode::Learned);
-        let row = [
+        self.info[..RUN.start].copy_from_slice(&[
             t.velocity,
             t.energy,
             t.time,
             t.lanechange,
             t.danger,
             t.gp,
-            m.energy_kj,
-            m.energy_regen_kj,
-            m.travel_time_s,
-            f64::from(m.stops),
-            f64::from(m.lane_changes),
-            f64::from(m.collisions),
-            f64::from(m.red_light_violations),
-            flag(m.completed),
+        ]);
+        self.info[RUN].copy_from_slice(&run_values(&i.metrics));
+        let decision = [
             i.speed,
             flag(i.overridden),
             flag(i.collided),
@@ -189,8 +170,31 @@ impl Slot {
             i.physics_steps as f64,
             f64::from(rule_steps),
         ];
-        self.info[..21].copy_from_slice(&row);
+        self.info[RUN.end..ENTRY.start].copy_from_slice(&decision);
     }
+}
+
+/// Where the run's measures and the entry sit in an info row (see [`INFO_KEYS`]).
+const RUN: std::ops::Range<usize> = 6..14;
+const ENTRY: std::ops::Range<usize> = 21..24;
+
+fn flag(b: bool) -> f64 {
+    f64::from(u8::from(b))
+}
+
+/// The run's measures in info order: energy (truncated, regen), travel time, stops, lane
+/// changes, collisions, red-light entries, completed.
+fn run_values(m: &RunMetrics) -> [f64; 8] {
+    [
+        m.energy_kj,
+        m.energy_regen_kj,
+        m.travel_time_s,
+        f64::from(m.stops),
+        f64::from(m.lane_changes),
+        f64::from(m.collisions),
+        f64::from(m.red_light_violations),
+        flag(m.completed),
+    ]
 }
 
 /// A batch of environments (`ecodrive._ecodrive.Batch`).
@@ -204,12 +208,15 @@ pub struct Batch {
 }
 
 /// Runs `jobs[i]` on `slots[i]`, in parallel when there are several (one environment runs
-/// on the caller's thread: no pool hand-off on the single environment's hot path).
-fn run_jobs(slots: &mut [Slot], jobs: &[Job], proto: Option<&Baseline>) -> Result<()> {
-    let n = jobs.len();
-    let one = |(k, (slot, job)): (usize, (&mut Slot, &Job))| {
-        slot.run(*job, proto).map_err(|e| with_env(e, k, n))
-    };
+/// on the caller's thread: no pool hand-off on the single environment's hot path). An error
+/// comes with the index of the environment it happened in.
+fn run_jobs(
+    slots: &mut [Slot],
+    jobs: &[Job],
+    proto: Option<&Baseline>,
+) -> std::result::Result<(), (usize, Error)> {
+    let one =
+        |(k, (slot, job)): (usize, (&mut Slot, &Job))| slot.run(*job, proto).map_err(|e| (k, e));
     if slots.len() == 1 {
         slots.iter_mut().zip(jobs).enumerate().try_for_each(one)
     } else {
@@ -218,17 +225,6 @@ fn run_jobs(slots: &mut [Slot], jobs: &[Job], proto: Option<&Baseline>) -> Resul
             .zip(jobs.par_iter())
             .enumerate()
             .try_for_each(one)
-    }
-}
-
-/// Names the environment in an error of a batch of several.
-fn with_env(e: Error, k: usize, n: usize) -> Error {
-    if n == 1 {
-        return e;
-    }
-    match e {
-        Error::Env(m) => Error::Env(format!("env {k}: {m}")),
-        other => Error::Config(format!("env {k}: {other}")),
     }
 }
 
@@ -419,7 +415,7 @@ impl Batch {
         }
         let (slots, proto) = (&mut self.slots, self.proto.as_ref());
         py.detach(|| run_jobs(slots, &jobs, proto))
-            .map_err(py_err)?;
+            .map_err(|(k, e)| py_err_at(e, (n > 1).then_some(k)))?;
         self.outputs(py)
     }
 

@@ -19,9 +19,18 @@ use pyo3::prelude::*;
 /// A core error as a Python exception: misuse of an episode (a step after its end) is a
 /// RuntimeError; everything else comes from a value the caller passed (ValueError).
 fn py_err(e: Error) -> PyErr {
+    py_err_at(e, None)
+}
+
+/// [`py_err`] naming the environment of a batch it happened in.
+fn py_err_at(e: Error, env: Option<usize>) -> PyErr {
+    let msg = match env {
+        Some(k) => format!("env {k}: {e}"),
+        None => e.to_string(),
+    };
     match e {
-        Error::Env(_) => PyRuntimeError::new_err(e.to_string()),
-        _ => PyValueError::new_err(e.to_string()),
+        Error::Env(_) => PyRuntimeError::new_err(msg),
+        _ => PyValueError::new_err(msg),
     }
 }
 

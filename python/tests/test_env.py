@@ -129,6 +129,8 @@ def test_bad_options_are_value_errors_that_name_the_problem(kwargs, message):
 
 
 def test_bad_calls_are_exceptions_not_crashes():
+    with pytest.raises(TypeError, match=r"unknown option\(s\) \['cameras'\]"):
+        ecodrive.IntersectionEnv(cameras=False)
     env = ecodrive.IntersectionEnv(camera=False, scenario="C0S50", traffic_seed=1)
     with pytest.raises(RuntimeError, match="before reset"):
         env.step(0)

@@ -117,7 +117,13 @@ fn each_target_installs_its_own_tools_before_using_them() {
     assert_eq!(tools(&recipe("test")), all);
     assert_eq!(
         tools(&recipe("deps")),
-        with(&["chromium", "chromedriver", "playwright", "python3", "python-venv"])
+        with(&[
+            "chromium",
+            "chromedriver",
+            "playwright",
+            "python3",
+            "python-venv"
+        ])
     );
 }
 
@@ -214,7 +220,11 @@ done"#
   *) exit 1 ;;
 esac"#,
         );
-        fake(&store, "venv-python", r#"[[ $1 == -c && -e "$F/pip-done" ]]"#);
+        fake(
+            &store,
+            "venv-python",
+            r#"[[ $1 == -c && -e "$F/pip-done" ]]"#,
+        );
         fake(&store, "pip", r#"[[ $1 == install ]] && : >"$F/pip-done""#);
         fake(&store, "wasm-bindgen", "");
         fake(
