@@ -33,9 +33,12 @@ pub struct Args {
     pub train_every: u64,
 }
 
-/// Median seconds per call of `f` over `n` calls, after one warm-up call.
-fn median<T>(n: usize, mut f: impl FnMut() -> Result<T>) -> Result<f64> {
-    f()?;
+/// Seconds per call of `f` over `n` calls after three warm-up calls: (min, median), as
+/// shared/bench/torch_reference.py reports them.
+fn timed<T>(n: usize, mut f: impl FnMut() -> Result<T>) -> Result<(f64, f64)> {
+    for _ in 0..3 {
+        f()?;
+    }
     let mut times = Vec::with_capacity(n);
     for _ in 0..n {
         let t = Instant::now();
@@ -43,7 +46,7 @@ fn median<T>(n: usize, mut f: impl FnMut() -> Result<T>) -> Result<f64> {
         times.push(t.elapsed().as_secs_f64());
     }
     times.sort_by(f64::total_cmp);
-    Ok(times[n / 2])
+    Ok((times[0], times[n / 2]))
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -93,7 +96,7 @@ fn env_steps(n: u64) -> Result<()> {
 /// The machine's matmul rate through candle (gemm), the ceiling of every product.
 fn matmul() -> Result<()> {
     let m = Tensor::randn(0f32, 1.0, (1024, 1024), &Device::Cpu)?;
-    let secs = median(10, || Ok(m.matmul(&m)?))?;
+    let (secs, _) = timed(10, || Ok(m.matmul(&m)?))?;
     println!(
         "matmul 1024^3: {:.1} GFLOP/s",
         2.0 * 1024f64.powi(3) / secs / 1e9
@@ -129,8 +132,8 @@ fn learner(preset: Preset) -> Result<()> {
     let cfg = TrainConfig::preset(preset);
     let mut l = Learner::new(&cfg.net, cfg.learn, 1, &Device::Cpu)?;
     let b = batch(&cfg);
-    let reps = if preset == Preset::Paper { 7 } else { 21 };
-    let update = median(reps, || l.update(&b))?;
+    let reps = if preset == Preset::Paper { 15 } else { 21 };
+    let (fastest, update) = timed(reps, || l.update(&b))?;
     let obs = Obs {
         vectors: [[0.5; OBS_LEN]; STACK],
         image: cfg
@@ -138,12 +141,13 @@ fn learner(preset: Preset) -> Result<()> {
             .conv
             .map(|_| vec![128; IMAGE_LEN].into_boxed_slice()),
     };
-    let act = median(51, || l.greedy(&obs))?;
+    let (_, act) = timed(51, || l.greedy(&obs))?;
     println!(
-        "learner {:>6}: {} parameters, batch {}: update {:.1} ms ({:.1}/s); batch-1 action {:.3} ms",
+        "learner {:>6}: {} parameters, batch {}: update {:.1} ms min, {:.1} ms median ({:.1}/s); batch-1 action {:.3} ms",
         preset.name(),
         cfg.net.parameter_count(),
         cfg.batch,
+        fastest * 1e3,
         update * 1e3,
         1.0 / update,
         act * 1e3,

@@ -16,7 +16,6 @@ mod shard;
 mod tests;
 
 use std::collections::HashMap;
-use std::ops::Range;
 
 use anyhow::{Context, Result, bail, ensure};
 use candle_core::{Device, Tensor};
@@ -58,20 +57,32 @@ impl FlatAdam {
             .zip(self.m.par_chunks_mut(ADAM_CHUNK))
             .zip(self.v.par_chunks_mut(ADAM_CHUNK))
             .enumerate()
-            .for_each_init(Vec::new, |g, (i, ((p, m), v))| {
+            .for_each(|(i, ((p, m), v))| {
                 let at = i * ADAM_CHUNK..i * ADAM_CHUNK + p.len();
-                sum_into(g, parts, at);
-                for (((p, m), v), &g) in p.iter_mut().zip(m).zip(v).zip(g.iter()) {
+                let step = |(((p, m), v), g): (((&mut f32, &mut f32), &mut f32), f32)| {
                     *m = *m * b1 + g * (1.0 - b1);
                     *v = *v * b2 + g * g * (1.0 - b2);
                     *p -= lr * ((*m / c1) / ((*v / c2).sqrt() + eps));
+                };
+                let pmv = p.iter_mut().zip(m).zip(v);
+                // One shard per core: two parts is the usual case, summed in a straight loop.
+                match parts {
+                    [a, b] => {
+                        let g = a[at.clone()].iter().zip(&b[at]).map(|(x, y)| x + y);
+                        pmv.zip(g).for_each(step);
+                    }
+                    _ => {
+                        let g = (at.clone()).map(|j| parts.iter().map(|part| part[j]).sum());
+                        pmv.zip(g).for_each(step);
+                    }
                 }
             });
     }
 }
 
 /// `parts[0][at] + parts[1][at] + ...` into `out`.
-fn sum_into(out: &mut Vec<f32>, parts: &[&[f32]], at: Range<usize>) {
+#[cfg(test)]
+fn sum_into(out: &mut Vec<f32>, parts: &[&[f32]], at: std::ops::Range<usize>) {
     out.clear();
     out.extend_from_slice(&parts[0][at.clone()]);
     for part in &parts[1..] {
