@@ -37,12 +37,18 @@ pub fn run_episode(
 /// ego coasts on a default command otherwise. [`run_episode`] is a loop of these; the page
 /// calls it directly to run several episodes in lockstep with the same results.
 pub fn step_with(world: &mut World, policy: &mut dyn Policy) -> Result<()> {
-    let entry = world.ego_entry_step().unwrap_or(0);
-    let cmd = if world.step_count() >= entry && world.ego_vehicle().is_some() {
+    let cmd = if ego_drives(world) {
         policy.act(world)?
     } else {
         EgoCommand::default()
     };
     world.step(&cmd);
     Ok(())
+}
+
+/// Whether the policy drives the ego in the step about to run: from its entry, while it is
+/// on the road (the lockstep evaluation asks the same as [`step_with`]).
+pub fn ego_drives(world: &World) -> bool {
+    let entry = world.ego_entry_step().unwrap_or(0);
+    world.step_count() >= entry && world.ego_vehicle().is_some()
 }

@@ -10,6 +10,8 @@
 //! - [`source`]: what picks the learned action ([`ActionSource`]).
 //! - [`hybrid`]: the agent as a [`crate::Policy`]; [`env`]: the Gymnasium-style training
 //!   environment. Both run the same [`Controller`].
+//! - [`lockstep`]: many agents' episodes stepped together, their decisions batched
+//!   ([`BatchSource`]).
 //!
 //! docs/agent.md describes the rules, the reward and the environment, and the choices made
 //! where the paper is silent.
@@ -18,6 +20,7 @@ pub mod action;
 pub mod controller;
 pub mod env;
 pub mod hybrid;
+pub mod lockstep;
 pub mod manager;
 pub mod obs;
 pub mod reward;
@@ -31,7 +34,7 @@ pub use hybrid::HybridAgent;
 pub use manager::Mode;
 pub use obs::{Obs, STACK};
 pub use reward::{RewardTerms, RewardWeights};
-pub use source::{ActionSource, FixedAction, RandomActions};
+pub use source::{ActionSource, BatchSource, FixedAction, RandomActions};
 
 #[cfg(test)]
 mod tests;

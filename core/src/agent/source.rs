@@ -27,6 +27,24 @@ pub trait ActionSource {
     }
 }
 
+/// Picks the learned actions of many agents at once: the evaluation steps many runs in
+/// lockstep ([`super::lockstep`]) and answers the decisions due in a step with one call.
+/// Answer i must be what the source would pick for `obs[i]` alone, so that a run's result
+/// does not depend on which runs share its batch.
+pub trait BatchSource {
+    fn pick_all(&mut self, obs: &[&Obs]) -> Result<Vec<Action>>;
+
+    /// Whether the observations need the camera stack.
+    fn uses_camera(&self) -> bool {
+        false
+    }
+
+    /// As [`ActionSource::trained_scaling`].
+    fn trained_scaling(&self) -> Option<ObsScaling> {
+        None
+    }
+}
+
 /// A closure is a source (scripted drivers in tests).
 impl<F: FnMut(&Obs) -> Action> ActionSource for F {
     fn pick(&mut self, obs: &Obs) -> Result<Action> {
@@ -41,6 +59,12 @@ pub struct FixedAction(pub Action);
 impl ActionSource for FixedAction {
     fn pick(&mut self, _: &Obs) -> Result<Action> {
         Ok(self.0)
+    }
+}
+
+impl BatchSource for FixedAction {
+    fn pick_all(&mut self, obs: &[&Obs]) -> Result<Vec<Action>> {
+        Ok(vec![self.0; obs.len()])
     }
 }
 

@@ -3,13 +3,14 @@
 
 use candle_core::{Device, Tensor};
 
+use super::batch::BatchNet;
 use super::config::{IMAGE_CHANNELS, IMAGE_SIDE};
 use super::model::QNetwork;
 use super::weights::Weights;
 use crate::agent::action::Action;
 use crate::agent::hybrid::HybridAgent;
 use crate::agent::obs::{Obs, STACK};
-use crate::agent::source::ActionSource;
+use crate::agent::source::{ActionSource, BatchSource};
 use crate::config::WorldConfig;
 use crate::ego::sensors::{OBS_LEN, ObsScaling};
 use crate::error::{Error, Result};
@@ -97,16 +98,55 @@ impl ActionSource for NetworkSource {
     }
 }
 
+/// Greedy actions of a Q-network for many observations at once, each the action
+/// [`NetworkSource`] picks for that observation alone ([`BatchNet`]).
+#[derive(Debug, Clone)]
+pub struct BatchNetworkSource {
+    net: BatchNet,
+    scaling: ObsScaling,
+}
+
+impl BatchSource for BatchNetworkSource {
+    fn pick_all(&mut self, obs: &[&Obs]) -> Result<Vec<Action>> {
+        self.net
+            .q_values(obs)?
+            .iter()
+            .map(|q| Action::try_from_index(argmax(q)))
+            .collect()
+    }
+
+    fn uses_camera(&self) -> bool {
+        self.net.uses_camera()
+    }
+
+    fn trained_scaling(&self) -> Option<ObsScaling> {
+        Some(self.scaling)
+    }
+}
+
 impl Weights {
-    /// A fresh hybrid agent driving with this network in worlds configured as `world`; an
-    /// error when the network was trained for another world (another signal plan, stop
-    /// line, speed limit...), which would feed it wrongly scaled observations.
-    pub fn agent(&self, world: &WorldConfig) -> Result<HybridAgent<NetworkSource>> {
+    /// The network's scaling, checked against worlds configured as `world`: an error when
+    /// the network was trained for another world (another signal plan, stop line, speed
+    /// limit...), which would feed it wrongly scaled observations.
+    fn scaling_for(&self, world: &WorldConfig) -> Result<ObsScaling> {
         let scaling = self.manifest.scaling()?;
         scaling.check_fits(&ObsScaling::for_world(world))?;
+        Ok(scaling)
+    }
+
+    /// A fresh hybrid agent driving with this network in worlds configured as `world`.
+    pub fn agent(&self, world: &WorldConfig) -> Result<HybridAgent<NetworkSource>> {
         Ok(HybridAgent::new(NetworkSource {
-            scaling: Some(scaling),
+            scaling: Some(self.scaling_for(world)?),
             ..NetworkSource::new(self.net.clone(), Device::Cpu)
         }))
+    }
+
+    /// The network as the source of many lockstep agents in worlds configured as `world`.
+    pub fn batch_source(&self, world: &WorldConfig) -> Result<BatchNetworkSource> {
+        Ok(BatchNetworkSource {
+            net: self.batch.clone(),
+            scaling: self.scaling_for(world)?,
+        })
     }
 }

@@ -4,12 +4,14 @@
 //! It lives in core so the trainer, the evaluation and the wasm page run the same code.
 
 pub mod agent;
+pub mod batch;
 pub mod config;
 pub mod conv;
 pub mod model;
 pub mod weights;
 
-pub use agent::NetworkSource;
+pub use agent::{BatchNetworkSource, NetworkSource};
+pub use batch::BatchNet;
 pub use config::{NetConfig, Preset};
 pub use model::QNetwork;
 pub use weights::{Manifest, Weights};

@@ -7,6 +7,7 @@ use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use serde::{Deserialize, Serialize};
 
+use super::batch::BatchNet;
 use super::config::NetConfig;
 use super::model::QNetwork;
 use crate::agent::RewardWeights;
@@ -120,6 +121,8 @@ impl Manifest {
 pub struct Weights {
     pub manifest: Manifest,
     pub net: QNetwork,
+    /// The same parameters for many observations at once (the evaluation's lockstep runs).
+    pub batch: BatchNet,
 }
 
 impl Weights {
@@ -141,9 +144,14 @@ impl Weights {
             }
         }
         let vb = VarBuilder::from_tensors(tensors, DType::F32, device);
-        let net = QNetwork::new(&manifest.net, vb)
+        let net = QNetwork::new(&manifest.net, vb.clone())
             .map_err(|e| Error::Weights(format!("weights do not fit the manifest: {e}")))?;
-        Ok(Self { manifest, net })
+        let batch = BatchNet::new(&manifest.net, vb)?;
+        Ok(Self {
+            manifest,
+            net,
+            batch,
+        })
     }
 }
 

@@ -1,0 +1,213 @@
+//! Many episodes of the hybrid agent stepped together, one physics step each per round, so
+//! that the decisions due in a round go to the action source in one call (one batched
+//! forward pass of the network instead of one per decision).
+//!
+//! Decisions of different runs need not coincide: each run's [`Observer`] keeps its own
+//! decision clock (from the run's first step on the road), and runs end at different
+//! steps. A round therefore steps every run that is still going: those at a decision hand
+//! in their observation, one [`BatchSource::pick_all`] answers them, and each run then
+//! commands and steps its own world. Every run does exactly what [`run_episode`] does with
+//! a [`HybridAgent`](super::HybridAgent) on the same world, so when the source answers
+//! each observation as it would alone, each run's world is bit for bit the one-at-a-time
+//! run's (the test below; the evaluation's lockstep test checks it with the network).
+//!
+//! [`run_episode`]: crate::policy::run_episode
+
+use super::hybrid::Pilot;
+use super::obs::{Obs, Observer};
+use super::source::BatchSource;
+use crate::ego::sensors::Perception;
+use crate::error::{Error, Result};
+use crate::policy::ego_drives;
+use crate::world::{EgoCommand, World};
+
+/// One run: its world and its agent without a source.
+struct Run {
+    world: World,
+    pilot: Pilot,
+    over: bool,
+}
+
+impl Run {
+    /// The start of a physics step (as `step_with` and `HybridAgent::act`): the command
+    /// when no decision is due, or the perception to command from once the action is in.
+    fn begin(&mut self) -> Result<std::result::Result<EgoCommand, Perception>> {
+        if !ego_drives(&self.world) {
+            return Ok(Ok(EgoCommand::default()));
+        }
+        Ok(match self.pilot.perceive(&self.world)? {
+            None => Ok(EgoCommand::default()),
+            Some((p, true)) => Err(p),
+            Some((p, false)) => Ok(self.pilot.command(&self.world, &p).cmd),
+        })
+    }
+
+    /// The physics step, and whether the run is over after it (as `run_episode` stops).
+    fn step(&mut self, cmd: &EgoCommand) {
+        self.world.step(cmd);
+        self.over = self.world.ego_entry_step().is_none() || finished(&self.world);
+    }
+}
+
+/// `run_episode`'s end: the ego's run is done.
+fn finished(world: &World) -> bool {
+    world.ego_run().is_some_and(|r| r.done())
+}
+
+/// Runs every world's episode to its end with hybrid agents that share `source`, and
+/// returns the worlds as they end, in the order given; `ended(i)` is called when run i
+/// ends (a progress bar). The first error (of any run, or of the source) ends them all.
+pub fn run_lockstep<S: BatchSource>(
+    source: &mut S,
+    worlds: Vec<World>,
+    mut ended: impl FnMut(usize),
+) -> Result<Vec<World>> {
+    let observer = Observer::new(source.trained_scaling(), source.uses_camera());
+    let mut runs: Vec<Run> = worlds
+        .into_iter()
+        .map(|world| Run {
+            over: finished(&world),
+            world,
+            pilot: Pilot::new(observer.clone()),
+        })
+        .collect();
+    for (i, _) in runs.iter().enumerate().filter(|(_, r)| r.over) {
+        ended(i);
+    }
+    let mut deciding: Vec<(usize, Perception)> = Vec::new();
+    while runs.iter().any(|r| !r.over) {
+        deciding.clear();
+        for (i, run) in runs.iter_mut().enumerate().filter(|(_, r)| !r.over) {
+            match run.begin()? {
+                Ok(cmd) => {
+                    run.step(&cmd);
+                    if run.over {
+                        ended(i);
+                    }
+                }
+                Err(p) => deciding.push((i, p)),
+            }
+        }
+        if deciding.is_empty() {
+            continue;
+        }
+        let obs = deciding
+            .iter()
+            .map(|(i, _)| runs[*i].pilot.obs())
+            .collect::<Result<Vec<&Obs>>>()?;
+        let actions = source.pick_all(&obs)?;
+        if actions.len() != deciding.len() {
+            return Err(Error::Env(format!(
+                "the batch source answered {} of {} decisions",
+                actions.len(),
+                deciding.len()
+            )));
+        }
+        for ((i, p), action) in deciding.drain(..).zip(actions) {
+            let run = &mut runs[i];
+            run.pilot.decide(action);
+            let cmd = run.pilot.command(&run.world, &p).cmd;
+            run.step(&cmd);
+            if run.over {
+                ended(i);
+            }
+        }
+    }
+    Ok(runs.into_iter().map(|r| r.world).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::agent::action::{ACTION_COUNT, Action};
+    use crate::agent::hybrid::HybridAgent;
+    use crate::config::WorldConfig;
+    use crate::digest::Digest;
+    use crate::policy::run_episode;
+    use crate::scenario::Scenario;
+
+    /// An action that depends on the whole observation, so that answers given to the
+    /// wrong run would show.
+    fn hashed(obs: &Obs) -> Action {
+        let mut d = Digest::default();
+        for x in obs.vectors.iter().flatten() {
+            d.u64(u64::from(x.to_bits()));
+        }
+        Action::try_from_index((d.value() % ACTION_COUNT as u64) as usize).expect("in range")
+    }
+
+    struct Hashed {
+        calls: usize,
+        largest: usize,
+    }
+
+    impl BatchSource for Hashed {
+        fn pick_all(&mut self, obs: &[&Obs]) -> Result<Vec<Action>> {
+            self.calls += 1;
+            self.largest = self.largest.max(obs.len());
+            Ok(obs.iter().map(|o| hashed(o)).collect())
+        }
+    }
+
+    fn world(scenario: &str, seed: u64) -> World {
+        let scenario: Scenario = scenario.parse().expect("a scenario");
+        let cfg = WorldConfig::default();
+        World::new(
+            &cfg,
+            Some(scenario.entry()),
+            &mut ChaCha8Rng::seed_from_u64(seed),
+        )
+        .expect("a world")
+    }
+
+    fn fingerprint(world: &World) -> (u64, String) {
+        let mut d = Digest::default();
+        d.world_rows(world);
+        let run = world.ego_run().expect("the ego entered");
+        (
+            world.step_count(),
+            format!("{:?} {}", run.metrics(), d.hex()),
+        )
+    }
+
+    /// Runs of different lengths and decision clocks (entries at different steps, one run
+    /// started before warm-up and one mid-way) end in the worlds the one-at-a-time runs
+    /// end in, bit for bit, and decisions were answered together.
+    #[test]
+    fn lockstep_runs_end_in_the_worlds_of_runs_made_one_at_a_time() {
+        let mut worlds = vec![
+            world("C30S20", 1),
+            world("C50S10", 2),
+            world("C0S50", 3),
+            world("C12.5S33.3", 4),
+        ];
+        // Start one run a few steps into its episode: its decisions fall between the others'.
+        let entry = worlds[1].ego_entry_step().expect("an entry");
+        while worlds[1].step_count() < entry + 3 {
+            let mut agent = HybridAgent::new(hashed);
+            crate::policy::step_with(&mut worlds[1], &mut agent).expect("a step");
+        }
+        let alone: Vec<_> = worlds
+            .iter()
+            .map(|w| {
+                let mut w = w.clone();
+                run_episode(&mut w, &mut HybridAgent::new(hashed), |_| {}).expect("a run");
+                fingerprint(&w)
+            })
+            .collect();
+        let mut source = Hashed {
+            calls: 0,
+            largest: 0,
+        };
+        let mut order = Vec::new();
+        let ended = run_lockstep(&mut source, worlds, |i| order.push(i)).expect("lockstep");
+        let together: Vec<_> = ended.iter().map(fingerprint).collect();
+        assert_eq!(together, alone);
+        order.sort_unstable();
+        assert_eq!(order, [0, 1, 2, 3], "each run ends once");
+        assert!(source.largest >= 2, "decisions were batched");
+    }
+}
