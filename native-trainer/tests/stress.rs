@@ -138,3 +138,78 @@ fn a_stress_sweep_alone_needs_runs_and_a_valid_range() {
         assert!(stderr.contains(says), "{args:?}: {stderr}");
     }
 }
+
+/// The shipped policy's runs in lockstep (7 runs on 2 threads: groups of 4 and 3, ending
+/// at different steps) write the runs.csv of the same runs made one at a time, grid and
+/// stress runs alike, and a stress row reruns alone through `simulate`.
+#[test]
+fn hrl_runs_in_lockstep_are_bit_for_bit_the_runs_alone() {
+    let policy = Path::new(env!("CARGO_MANIFEST_DIR")).join("../www/policy");
+    let policy = policy.to_str().unwrap();
+    let csv = |lockstep: &str| {
+        let out = out_dir(&format!("lockstep-{lockstep}"));
+        let run = common::ecodrive(
+            "eval",
+            &[
+                "--policies",
+                "hrl",
+                "--weights",
+                policy,
+                "--scenarios",
+                "C30S20,C50S10",
+                "--seeds",
+                "1..2",
+                "--stress",
+                "3",
+                "--stress-seed",
+                "4",
+                "--diagrams",
+                "C30S20",
+                "--lockstep",
+                lockstep,
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        );
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        std::fs::read_to_string(out.join("runs.csv")).unwrap()
+    };
+    let alone = csv("0");
+    assert_eq!(alone.lines().count(), 1 + 4 + 3, "{alone}");
+    assert_eq!(csv("32"), alone);
+
+    let mut lines = alone.lines();
+    let header = lines.next().unwrap();
+    let row = lines.find(|r| r.contains(",stress,")).unwrap();
+    let f: Vec<&str> = row.split(',').collect();
+    let traj = out_dir("lockstep-rerun").with_extension("csv");
+    let again = common::ecodrive(
+        "simulate",
+        &[
+            "--scenario",
+            f[1],
+            "--seed",
+            f[4],
+            "--policy",
+            "hrl",
+            "--weights",
+            policy,
+            "--demand",
+            f[14],
+            "--metrics",
+            "--out",
+            traj.to_str().unwrap(),
+        ],
+    );
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    let printed = String::from_utf8_lossy(&again.stdout);
+    assert_eq!(printed.lines().collect::<Vec<_>>(), [header, row]);
+}

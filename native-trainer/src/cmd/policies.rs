@@ -6,7 +6,7 @@ use std::sync::OnceLock;
 use anyhow::{Context, Result};
 use candle_core::Device;
 use ecodrive_core::baselines::{GraphPolicy, IdmPolicy};
-use ecodrive_core::network::Weights;
+use ecodrive_core::network::{BatchNetworkSource, Weights};
 use ecodrive_core::{Policy, WorldConfig};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -86,6 +86,15 @@ pub fn make_policy(name: PolicyName, cfg: &WorldConfig) -> Result<Box<dyn Policy
             Box::new(w.agent(cfg)?)
         }
     })
+}
+
+/// The trained network as the batched source of `hrl` runs in lockstep, for worlds
+/// configured as `cfg`.
+pub fn hrl_batch_source(cfg: &WorldConfig) -> Result<BatchNetworkSource> {
+    let w = HRL_WEIGHTS
+        .get()
+        .context("the hrl policy needs trained weights: pass --weights FILE")?;
+    Ok(w.batch_source(cfg)?)
 }
 
 /// The traffic RNG for a seed (ChaCha8: the same stream on every platform).

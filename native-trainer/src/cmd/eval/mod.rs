@@ -20,8 +20,9 @@ pub use args::{ScenarioList, Seeds};
 pub(crate) use runs::{HEADER, Job, RunRecord, Sweep, row};
 
 use crate::cmd::policies::{PolicyName, prepare_weights};
-use crate::cmd::simulate::load_config;
+use crate::cmd::simulate::{load_config, with_demand};
 use crate::io::write_atomic;
+use stress::DemandRange;
 use summary::Summary;
 
 #[derive(clap::Args)]
@@ -52,6 +53,11 @@ pub struct Args {
     weights: Option<PathBuf>,
     #[command(flatten)]
     stress: stress::StressArgs,
+    /// `hrl` runs stepped together per thread, their decisions at the same physics step
+    /// batched into one forward pass; 0 runs each alone, as `simulate` does (slower, the
+    /// same runs.csv).
+    #[arg(long, default_value_t = runs::LOCKSTEP_RUNS)]
+    lockstep: usize,
     /// Output folder for runs.csv, summary.md and the plots.
     #[arg(long)]
     out: PathBuf,
@@ -74,13 +80,22 @@ pub fn run(args: Args) -> Result<()> {
             })
         })
         .collect();
+    if args.stress.stress > 0 {
+        // Before any run: a demand the world refuses would otherwise end the sweep midway.
+        let DemandRange(lo, hi) = args.stress.stress_demand;
+        for d in [lo, hi] {
+            with_demand(&cfg, d)
+                .validate()
+                .with_context(|| format!("--stress-demand {lo}..{hi}"))?;
+        }
+    }
     jobs.extend(stress::jobs(&args.stress, &policies));
     anyhow::ensure!(
         !jobs.is_empty(),
         "nothing to run: --scenarios none needs --stress N"
     );
     let started = std::time::Instant::now();
-    let records: Vec<RunRecord> = runs::run_all(&cfg, &jobs)?;
+    let records: Vec<RunRecord> = runs::run_all(&cfg, &jobs, args.lockstep)?;
     let seconds = started.elapsed().as_secs_f64();
     write_atomic(&args.out.join("runs.csv"), runs::csv(&records).as_bytes())?;
 

@@ -5,14 +5,16 @@ use std::borrow::Cow;
 use std::collections::HashMap;
 
 use anyhow::{Context, Result};
+use ecodrive_core::agent::lockstep::run_lockstep;
 use ecodrive_core::baselines::GraphPolicy;
+use ecodrive_core::network::BatchNetworkSource;
 use ecodrive_core::policy::run_episode;
 use ecodrive_core::world::{DT, EgoCommand, Phase, RunMetrics, World};
 use ecodrive_core::{Policy, Scenario, WorldConfig};
 use indicatif::{ProgressBar, ProgressState, ProgressStyle};
 use rayon::prelude::*;
 
-use crate::cmd::policies::{PolicyName, make_policy, seeded};
+use crate::cmd::policies::{PolicyName, hrl_batch_source, make_policy, seeded};
 use crate::cmd::simulate::with_demand;
 use crate::plot::{PhaseSpan, Trace};
 
@@ -77,6 +79,23 @@ fn job_config<'a>(cfg: &'a WorldConfig, job: &Job) -> Cow<'a, WorldConfig> {
     }
 }
 
+/// The record of `job` from its world at the end of its run.
+fn record(job: &Job, policy: &'static str, world: &World) -> Result<RunRecord> {
+    let run = world.ego_run().ok_or_else(|| {
+        anyhow::anyhow!(
+            "{} seed {}: the ego never entered the road",
+            job.scenario,
+            job.seed
+        )
+    })?;
+    Ok(RunRecord {
+        job: *job,
+        policy,
+        metrics: run.metrics(),
+        entry_delay_s: world.ego_entry_delay() as f64 * DT,
+    })
+}
+
 /// Drives `world` (at any step before or at the ego's entry) to the end of the ego's run,
 /// handing every state after a step to `observe`.
 fn finish(
@@ -87,20 +106,7 @@ fn finish(
 ) -> Result<(RunRecord, World)> {
     run_episode(&mut world, policy.as_mut(), observe)
         .with_context(|| format!("{} seed {}", job.scenario, job.seed))?;
-    let run = world.ego_run().ok_or_else(|| {
-        anyhow::anyhow!(
-            "{} seed {}: the ego never entered the road",
-            job.scenario,
-            job.seed
-        )
-    })?;
-    let record = RunRecord {
-        job: *job,
-        policy: policy.name(),
-        metrics: run.metrics(),
-        entry_delay_s: world.ego_entry_delay() as f64 * DT,
-    };
-    Ok((record, world))
+    Ok((record(job, policy.name(), &world)?, world))
 }
 
 /// Runs one episode from a fresh world, handing every world state after a step to
@@ -116,16 +122,22 @@ fn episode(
 }
 
 /// Fresh policies for runs: GBTPA's planner tables (which depend on the road, the ego and
-/// the signal, not on the traffic) are built once and cloned.
+/// the signal, not on the traffic) are built once and cloned; the `hrl` runs share the
+/// network's batched source when they run in lockstep.
 struct Drivers {
     graph: Option<GraphPolicy>,
+    hrl: Option<BatchNetworkSource>,
 }
 
 impl Drivers {
-    fn new(cfg: &WorldConfig, jobs: &[Job]) -> Result<Self> {
-        let graph = jobs.iter().any(|j| j.policy == PolicyName::Graph);
+    fn new(cfg: &WorldConfig, jobs: &[Job], lockstep: usize) -> Result<Self> {
+        let uses = |p: PolicyName| jobs.iter().any(|j| j.policy == p);
+        let hrl = uses(PolicyName::Hrl) && lockstep > 0;
         Ok(Self {
-            graph: graph.then(|| GraphPolicy::new(cfg)).transpose()?,
+            graph: uses(PolicyName::Graph)
+                .then(|| GraphPolicy::new(cfg))
+                .transpose()?,
+            hrl: hrl.then(|| hrl_batch_source(cfg)).transpose()?,
         })
     }
 
@@ -162,12 +174,19 @@ fn warm_up_groups(jobs: &[Job]) -> Vec<Vec<usize>> {
     groups
 }
 
+/// `hrl` runs stepped together by default: their decisions at the same physics step go
+/// through one batched forward pass. 32 runs (about 30 s of work on one core) give batches
+/// of up to 32 observations; the convolutions take them 8 at a time.
+pub const LOCKSTEP_RUNS: usize = 32;
+
 /// Runs every job on all cores, with a progress bar on stderr (hidden when stderr is not a
 /// terminal). Jobs that differ only in the policy share one warm-up: the world is simulated
 /// to the ego's entry once and cloned for each policy (before the entry no policy acts, so
-/// each run is bit for bit the one a fresh world gives). The records come back in the order
-/// of `jobs`.
-pub fn run_all(cfg: &WorldConfig, jobs: &[Job]) -> Result<Vec<RunRecord>> {
+/// each run is bit for bit the one a fresh world gives). The `hrl` runs of up to `lockstep`
+/// warm-ups go in lockstep ([`run_lockstep`]; each run's result is the one it has alone,
+/// which `lockstep = 0` gives: every run alone, as `simulate` runs it). The records come
+/// back in the order of `jobs`.
+pub fn run_all(cfg: &WorldConfig, jobs: &[Job], lockstep: usize) -> Result<Vec<RunRecord>> {
     let bar = ProgressBar::new(jobs.len() as u64);
     bar.set_style(
         ProgressStyle::with_template(
@@ -178,35 +197,74 @@ pub fn run_all(cfg: &WorldConfig, jobs: &[Job]) -> Result<Vec<RunRecord>> {
         })
         .progress_chars("=> "),
     );
-    let drivers = Drivers::new(cfg, jobs)?;
+    let drivers = Drivers::new(cfg, jobs, lockstep)?;
     let groups = warm_up_groups(jobs);
+    // Chunks of warm-ups whose `hrl` runs go together: at most `lockstep`, and at least one
+    // chunk per thread so that a small evaluation still uses every core. Without `hrl`
+    // runs in lockstep, one warm-up each (rayon balances them best).
+    let chunk = match drivers.hrl {
+        Some(_) => lockstep.min(groups.len().div_ceil(rayon::current_num_threads())),
+        None => 1,
+    }
+    .max(1);
     let done = groups
-        .par_iter()
-        .map(|group| {
-            let first = &jobs[group[0]];
-            let cfg = job_config(cfg, first);
-            let mut world =
-                World::new(&cfg, Some(first.scenario.entry()), &mut seeded(first.seed))?;
-            let entry = world.ego_entry_step().unwrap_or(0);
-            while world.step_count() < entry {
-                world.step(&EgoCommand::default());
-            }
-            group
-                .iter()
-                .map(|&i| {
+        .par_chunks(chunk)
+        .map(|groups| {
+            let mut records = Vec::new();
+            let mut together: Vec<(usize, World)> = Vec::new();
+            for group in groups {
+                let first = &jobs[group[0]];
+                let cfg = job_config(cfg, first);
+                let mut world =
+                    World::new(&cfg, Some(first.scenario.entry()), &mut seeded(first.seed))?;
+                let entry = world.ego_entry_step().unwrap_or(0);
+                while world.step_count() < entry {
+                    world.step(&EgoCommand::default());
+                }
+                for &i in group {
                     let job = &jobs[i];
+                    if job.policy == PolicyName::Hrl && drivers.hrl.is_some() {
+                        together.push((i, world.clone()));
+                        continue;
+                    }
                     let policy = drivers.make(job.policy, &cfg)?;
                     let (record, _) = finish(world.clone(), job, policy, |_| {})?;
                     bar.inc(1);
-                    Ok((i, record))
-                })
-                .collect::<Result<Vec<_>>>()
+                    records.push((i, record));
+                }
+            }
+            if let Some(source) = &drivers.hrl {
+                records.extend(in_lockstep(source.clone(), jobs, together, &bar)?);
+            }
+            Ok(records)
         })
         .collect::<Result<Vec<_>>>();
     bar.finish();
     let mut records: Vec<(usize, RunRecord)> = done?.into_iter().flatten().collect();
     records.sort_by_key(|(i, _)| *i);
     Ok(records.into_iter().map(|(_, r)| r).collect())
+}
+
+/// The `hrl` jobs `runs` (job index, world at the entry) in lockstep on this thread.
+fn in_lockstep(
+    mut source: BatchNetworkSource,
+    jobs: &[Job],
+    runs: Vec<(usize, World)>,
+    bar: &ProgressBar,
+) -> Result<Vec<(usize, RunRecord)>> {
+    if runs.is_empty() {
+        return Ok(Vec::new());
+    }
+    let (index, worlds): (Vec<usize>, Vec<World>) = runs.into_iter().unzip();
+    let names = |i: usize| format!("{} seed {}", jobs[index[i]].scenario, jobs[index[i]].seed);
+    let all = (0..index.len()).map(names).collect::<Vec<_>>().join(", ");
+    let ended = run_lockstep(&mut source, worlds, |_| bar.inc(1))
+        .with_context(|| format!("hrl in lockstep ({all})"))?;
+    index
+        .iter()
+        .zip(&ended)
+        .map(|(&i, world)| Ok((i, record(&jobs[i], "hrl", world)?)))
+        .collect()
 }
 
 /// The header of `runs.csv`.
