@@ -130,6 +130,77 @@ fn bad_arguments_are_clear_errors() {
             vec!["--policies", "idm", "--weights", "w.safetensors"],
             "for the hrl policy",
         ),
+        (
+            vec!["--policies", "idm", "--seeds", "1..x"],
+            "not a whole number",
+        ),
+        (
+            vec!["--policies", "idm", "--seeds", "0..99999999"],
+            "more than",
+        ),
+        (
+            vec!["--policies", "idm", "--seeds", "1..18446744073709551616"],
+            "not a whole number",
+        ),
+        (
+            vec!["--policies", "idm", "--scenarios", "C30S20,"],
+            "invalid scenario",
+        ),
+        (
+            vec!["--policies", "idm", "--scenarios", "CinfS20"],
+            "cycle second",
+        ),
+        (
+            vec!["--policies", "idm", "--scenarios", ""],
+            "invalid scenario",
+        ),
+        (
+            vec!["--policies", "idm", "--scenarios", "none", "--stress", "0"],
+            "nothing to run",
+        ),
+        (
+            vec!["--policies", "idm", "--stress", "99999999999"],
+            "at most",
+        ),
+        (
+            vec!["--policies", "idm", "--stress", "-3"],
+            "unexpected argument '-3'",
+        ),
+        (
+            vec![
+                "--policies",
+                "idm",
+                "--stress",
+                "2",
+                "--stress-demand",
+                "nan..5",
+            ],
+            "not a number",
+        ),
+        (
+            vec![
+                "--policies",
+                "idm",
+                "--stress",
+                "2",
+                "--stress-demand",
+                "0.2..0.7",
+            ],
+            "no whole number",
+        ),
+        // Refused before any run: the world takes at most 5000 veh/h per lane.
+        (
+            vec![
+                "--policies",
+                "idm",
+                "--stress",
+                "2",
+                "--stress-demand",
+                "100..9000",
+            ],
+            "--stress-demand 100..9000",
+        ),
+        (vec!["--policies", "idm", "--lockstep", "x"], "--lockstep"),
     ] {
         let mut all = args.clone();
         all.extend(["--out", out]);
@@ -137,5 +208,30 @@ fn bad_arguments_are_clear_errors() {
         let stderr = String::from_utf8_lossy(&run.stderr);
         assert!(!run.status.success(), "{args:?} succeeded");
         assert!(stderr.contains(says), "{args:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    }
+}
+
+/// A refused evaluation leaves the results already in its folder as they were.
+#[test]
+fn a_refused_evaluation_keeps_the_results_already_saved() {
+    let out = out_dir("kept");
+    std::fs::create_dir_all(&out).unwrap();
+    for f in ["runs.csv", "summary.md"] {
+        std::fs::write(out.join(f), "saved\n").unwrap();
+    }
+    let run = eval(&[
+        "--policies",
+        "idm",
+        "--stress",
+        "3",
+        "--stress-demand",
+        "100..9000",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!run.status.success());
+    for f in ["runs.csv", "summary.md"] {
+        assert_eq!(std::fs::read_to_string(out.join(f)).unwrap(), "saved\n");
     }
 }

@@ -55,6 +55,9 @@ pub fn load_config(path: Option<&PathBuf>) -> Result<WorldConfig> {
     WorldConfig::from_toml(&text).with_context(|| format!("in {}", path.display()))
 }
 
+/// The longest `--duration`, s: a day.
+const MAX_DURATION_S: f64 = 86_400.0;
+
 /// `cfg` with `demand` veh/h arriving in every lane.
 pub fn with_demand(cfg: &WorldConfig, demand: f64) -> WorldConfig {
     let mut out = cfg.clone();
@@ -80,9 +83,10 @@ pub fn trajectory(
     duration: Option<f64>,
 ) -> Result<Simulated> {
     if let Some(d) = duration {
+        // A day bounds the trajectory kept in memory (a run's ego is done in minutes).
         anyhow::ensure!(
-            d.is_finite() && d > 0.0,
-            "--duration {d} must be a positive number of seconds"
+            d.is_finite() && d > 0.0 && d <= MAX_DURATION_S,
+            "--duration {d} must be a number of seconds in (0, {MAX_DURATION_S}]"
         );
     }
     let mut world = World::new(cfg, scenario.map(|s| s.entry()), &mut seeded(seed))?;

@@ -23,7 +23,7 @@ pub struct StressArgs {
     /// Random runs per policy besides the grid: entry cycle second uniform in [0, 64),
     /// entry speed uniform in [10, 50] km/h, demand uniform in --stress-demand (every lane
     /// alike), each with its own traffic seed. Every policy meets the same draws.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = stress_count)]
     pub stress: usize,
     /// Seed of the stress draws.
     #[arg(long, default_value_t = 1)]
@@ -31,6 +31,18 @@ pub struct StressArgs {
     /// Demand range of the stress runs, veh/h/lane, `low..high`.
     #[arg(long, default_value = "120..900")]
     pub stress_demand: DemandRange,
+}
+
+/// The most stress runs per policy: a typo such as `--stress 10000000000` should be an
+/// error, not an allocation that aborts the process or days of work.
+const MAX_STRESS: usize = 1_000_000;
+
+fn stress_count(text: &str) -> Result<usize> {
+    match text.trim().parse::<usize>() {
+        Ok(n) if n <= MAX_STRESS => Ok(n),
+        Ok(_) => bail!("{text} stress runs: at most {MAX_STRESS} per policy"),
+        Err(_) => bail!("{text:?} is not a whole number of runs >= 0"),
+    }
 }
 
 /// An inclusive demand range, veh/h/lane.
@@ -53,6 +65,10 @@ impl FromStr for DemandRange {
         let (lo, hi) = (number(lo)?, number(hi)?);
         if hi < lo {
             bail!("demand range {text:?} is empty: write it low..high");
+        }
+        // Demands are drawn to 1 veh/h.
+        if lo.ceil() > hi.floor() {
+            bail!("demand range {text:?} holds no whole number of veh/h");
         }
         Ok(DemandRange(lo, hi))
     }
@@ -159,8 +175,38 @@ mod tests {
             "120..900".parse::<DemandRange>().unwrap(),
             DemandRange(120.0, 900.0)
         );
-        for bad in ["900..120", "a..5", "5", "-1..4", "1..inf"] {
-            assert!(bad.parse::<DemandRange>().is_err(), "{bad}");
+        assert_eq!(
+            "0.5..1".parse::<DemandRange>().unwrap(),
+            DemandRange(0.5, 1.0)
+        );
+        for (bad, why) in [
+            ("900..120", "is empty"),
+            ("a..5", "not a number"),
+            ("5", "low..high"),
+            ("-1..4", "not a number"),
+            ("1..inf", "not a number"),
+            ("nan..5", "not a number"),
+            ("1..1e400", "not a number"),
+            // Drawn to 1 veh/h, a range without a whole number would be left.
+            ("0.5..0.7", "no whole number"),
+        ] {
+            let err = bad.parse::<DemandRange>().unwrap_err().to_string();
+            assert!(err.contains(why), "{bad}: {err}");
+        }
+    }
+
+    #[test]
+    fn stress_counts_are_whole_and_bounded() {
+        assert_eq!(stress_count("0").unwrap(), 0);
+        assert_eq!(stress_count("10000").unwrap(), 10_000);
+        for (bad, why) in [
+            ("-1", "not a whole number"),
+            ("1e4", "not a whole number"),
+            ("99999999999", "at most"),
+            ("99999999999999999999999", "not a whole number"),
+        ] {
+            let err = stress_count(bad).unwrap_err().to_string();
+            assert!(err.contains(why), "{bad}: {err}");
         }
     }
 
