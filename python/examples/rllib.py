@@ -66,10 +66,12 @@ def main() -> None:
         start = time.perf_counter()
         result = algo.train()
         runners = result.get("env_runners", {})
+        # An iteration in which no episode ended reports no (or a NaN) mean return.
+        mean = runners.get("episode_return_mean", float("nan"))
+        returns = "no episode ended" if mean != mean else f"mean return {mean:.1f}"
         print(
             f"iteration {i}: {runners.get('num_env_steps_sampled_lifetime', '?')} decisions sampled, "
-            f"mean return {runners.get('episode_return_mean', float('nan')):.1f}, "
-            f"{time.perf_counter() - start:.1f} s"
+            f"{returns}, {time.perf_counter() - start:.1f} s"
         )
     algo.stop()
     ray.shutdown()
