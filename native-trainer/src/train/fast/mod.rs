@@ -1,6 +1,6 @@
 //! The learner's CPU path: the Double-DQN update as hand-written forward and backward
 //! passes over one flat parameter buffer, every product a `gemm` call (candle's own CPU
-//! kernel), no tensor graph and no allocation per update once the buffers are sized, Adam
+//! kernel), no tensor graph and no buffer allocated per update once they are sized, Adam
 //! as one fused loop. `QNetwork` (candle) stays the network's definition: initial weights,
 //! checkpoints and exported policies are its named tensors, and `tests.rs` checks this
 //! path's Q-values, loss and gradients against candle's composition of the same network.
