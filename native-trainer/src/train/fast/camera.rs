@@ -149,13 +149,32 @@ fn col2im(dcols: &[f32], l: &ConvLayer, dx: &mut [f32]) {
     }
 }
 
-/// The stream's weights in the orders its products read.
-#[derive(Debug, Default)]
-struct Prepared {
+/// A network's convolution weights in the orders the products read, derived from its flat
+/// parameters whenever they change (not per pass: every shard and pass reads the same).
+#[derive(Debug, Clone, Default)]
+pub struct Prepared {
     /// First layer: `[tap][out][block value]`.
     blocks: Vec<f32>,
     /// Layers 1..: `[out, (ky, kx, in)]` (index 0 unused).
     patches: Vec<Vec<f32>>,
+}
+
+impl Prepared {
+    /// Rederives the weights from the parameters `p` (nothing for the vector-only network).
+    pub fn refresh(&mut self, lay: &Layout, p: &[f32]) {
+        let Some(l0) = lay.convs.first() else { return };
+        let b = Blocks::of(l0);
+        let wb = sized(&mut self.blocks, b.taps() * l0.out_c * b.d);
+        let w0 = &p[l0.w.clone()];
+        for (i, v) in wb.iter_mut().enumerate() {
+            let (j, co, k) = (i / (l0.out_c * b.d), (i / b.d) % l0.out_c, i % b.d);
+            *v = w0[b.weight(l0, co, j, k)];
+        }
+        self.patches.resize_with(lay.convs.len(), Vec::new);
+        for (li, l) in lay.convs.iter().enumerate().skip(1) {
+            to_patch_order(&p[l.w.clone()], l, &mut self.patches[li]);
+        }
+    }
 }
 
 /// One chunk's activations and gradients.
@@ -314,42 +333,30 @@ impl Chunk {
 /// The camera stream of one forward pass, kept for its backward pass.
 #[derive(Debug, Default)]
 pub struct Camera {
-    w: Prepared,
     chunks: Vec<Chunk>,
     dimage: Vec<f32>,
     sum: Vec<f32>,
 }
 
 impl Camera {
-    /// Runs the convolutions on `images` (`[n, 12, 80, 80]` bytes) and writes the last
-    /// layer's activations into the first `lay.image_features` values of each
-    /// `features` row (rows `f` apart).
+    /// Runs the convolutions on `images` (`[n, 12, 80, 80]` bytes) with the parameters `p`
+    /// (and `w`, derived from them) and writes the last layer's activations into the
+    /// first `lay.image_features` values of each `features` row (rows `f` apart).
     pub fn forward(
         &mut self,
         lay: &Layout,
         p: &[f32],
+        w: &Prepared,
         images: &[u8],
         features: &mut [f32],
         f: usize,
     ) {
         let convs = &lay.convs;
         let l0 = &convs[0];
-        let b = Blocks::of(l0);
-        let wb = sized(&mut self.w.blocks, b.taps() * l0.out_c * b.d);
-        let w0 = &p[l0.w.clone()];
-        for (i, v) in wb.iter_mut().enumerate() {
-            let (j, co, k) = (i / (l0.out_c * b.d), (i / b.d) % l0.out_c, i % b.d);
-            *v = w0[b.weight(l0, co, j, k)];
-        }
-        self.w.patches.resize_with(convs.len(), Vec::new);
-        for (li, l) in convs.iter().enumerate().skip(1) {
-            to_patch_order(&p[l.w.clone()], l, &mut self.w.patches[li]);
-        }
         let image = l0.in_c * l0.side * l0.side;
         let n = images.len() / image;
         self.chunks.resize_with(n.div_ceil(CHUNK), Chunk::default);
         let img = lay.image_features;
-        let w = &self.w;
         for ((c, images), rows) in self
             .chunks
             .iter_mut()
@@ -367,10 +374,16 @@ impl Camera {
     }
 
     /// The convolutions' gradients into `grads`, from the image part of each `dfeatures`
-    /// row, after [`Camera::forward`].
-    pub fn backward(&mut self, lay: &Layout, dfeatures: &[f32], f: usize, grads: &mut [f32]) {
+    /// row, after [`Camera::forward`] with the same `w`.
+    pub fn backward(
+        &mut self,
+        lay: &Layout,
+        w: &Prepared,
+        dfeatures: &[f32],
+        f: usize,
+        grads: &mut [f32],
+    ) {
         let img = lay.image_features;
-        let w = &self.w;
         for (c, rows) in self.chunks.iter_mut().zip(dfeatures.chunks(CHUNK * f)) {
             self.dimage.clear();
             for row in rows.chunks_exact(f) {

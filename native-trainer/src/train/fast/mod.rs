@@ -26,8 +26,9 @@ use rayon::prelude::*;
 
 use super::adam::AdamParams;
 use super::learner::{Batch, IMAGE_LEN, LearnConfig, Update, named_vars};
+use camera::Prepared;
 use layout::{Layout, VECTOR_LEN};
-use net::{Input, Pass};
+use net::{Input, Net, Pass};
 use shard::{Shard, Step, bounds};
 
 /// Adam over the flat buffer (the same update as `super::adam::Adam`).
@@ -96,6 +97,9 @@ pub struct FastLearner {
     lay: Layout,
     online: Vec<f32>,
     target: Vec<f32>,
+    /// Their convolution weights in product order, rederived whenever they change.
+    online_conv: Prepared,
+    target_conv: Prepared,
     adam: FlatAdam,
     /// The update's shards, and the pass of batch-1 actions.
     shards: Vec<Shard>,
@@ -168,9 +172,13 @@ impl FastLearner {
         );
         let mut online = vec![0.0; lay.len];
         copy_in(&lay, &init, "", &mut online)?;
+        let mut online_conv = Prepared::default();
+        online_conv.refresh(&lay, &online);
         Ok(Self {
             cfg,
             target: online.clone(),
+            target_conv: online_conv.clone(),
+            online_conv,
             adam: FlatAdam {
                 params: AdamParams::new(cfg.lr),
                 m: vec![0.0; lay.len],
@@ -222,8 +230,12 @@ impl FastLearner {
     #[cfg(test)]
     pub fn q_values(&mut self, images: &[u8], vectors: &[f32], n: usize) -> Vec<f32> {
         let input = Input { images, vectors, n };
+        let online = Net {
+            p: &self.online,
+            conv: &self.online_conv,
+        };
         self.act
-            .forward(&self.lay, &self.online, input, threads())
+            .forward(&self.lay, online, input, threads())
             .to_vec()
     }
 
@@ -238,7 +250,11 @@ impl FastLearner {
             vectors: obs.vectors.as_flattened(),
             n: 1,
         };
-        let q = self.act.forward(&self.lay, &self.online, input, threads());
+        let online = Net {
+            p: &self.online,
+            conv: &self.online_conv,
+        };
+        let q = self.act.forward(&self.lay, online, input, threads());
         Ok(argmax(q))
     }
 
@@ -247,8 +263,14 @@ impl FastLearner {
         let n = self.check(b)?;
         let step = Step {
             lay: &self.lay,
-            online: &self.online,
-            target: &self.target,
+            online: Net {
+                p: &self.online,
+                conv: &self.online_conv,
+            },
+            target: Net {
+                p: &self.target,
+                conv: &self.target_conv,
+            },
             cfg: self.cfg,
             batch: b,
             backward,
@@ -293,6 +315,7 @@ impl FastLearner {
         }
         let parts: Vec<&[f32]> = self.shards.iter().map(|s| &s.grads[..]).collect();
         self.adam.step(&mut self.online, &parts);
+        self.online_conv.refresh(&self.lay, &self.online);
         Ok(Update { loss, td })
     }
 
@@ -304,6 +327,7 @@ impl FastLearner {
 
     pub fn sync_target(&mut self) {
         self.target.copy_from_slice(&self.online);
+        self.target_conv.clone_from(&self.online_conv);
     }
 
     /// The same names as the candle learner's state: `online.*`, `target.*`, `adam.m.*`,
@@ -323,6 +347,8 @@ impl FastLearner {
         copy_in(&self.lay, tensors, "adam.m.", &mut self.adam.m)?;
         copy_in(&self.lay, tensors, "adam.v.", &mut self.adam.v)?;
         self.adam.t = t;
+        self.online_conv.refresh(&self.lay, &self.online);
+        self.target_conv.refresh(&self.lay, &self.target);
         Ok(())
     }
 }

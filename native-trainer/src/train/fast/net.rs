@@ -7,7 +7,7 @@ use ecodrive_core::agent::{ACTION_COUNT, STACK};
 use ecodrive_core::ego::sensors::OBS_LEN;
 use ecodrive_core::network::config::IMAGE_CHANNELS;
 
-use super::camera::Camera;
+use super::camera::{Camera, Prepared};
 use super::gemm::{Mat, matmul};
 use super::layout::{DenseLayer, Layout};
 use super::ops::{bias_relu, colsum, relu_mask, sigmoid, sized, tanh, wide};
@@ -19,6 +19,13 @@ pub struct Input<'a> {
     pub images: &'a [u8],
     pub vectors: &'a [f32],
     pub n: usize,
+}
+
+/// A network to run: its flat parameters and the convolution weights derived from them.
+#[derive(Debug, Clone, Copy)]
+pub struct Net<'a> {
+    pub p: &'a [f32],
+    pub conv: &'a Prepared,
 }
 
 /// One forward pass's activations, kept for the backward pass.
@@ -56,9 +63,10 @@ pub struct Scratch {
 }
 
 impl Pass {
-    /// Q-values `[n, 13]` of `input` under `p`, each product on up to `threads` threads;
+    /// Q-values `[n, 13]` of `input` under `net`, each product on up to `threads` threads;
     /// the activations stay for the backward pass.
-    pub fn forward(&mut self, lay: &Layout, p: &[f32], input: Input, threads: usize) -> &[f32] {
+    pub fn forward(&mut self, lay: &Layout, net: Net, input: Input, threads: usize) -> &[f32] {
+        let p = net.p;
         let n = input.n;
         self.n = n;
         self.threads = threads;
@@ -71,7 +79,8 @@ impl Pass {
         let features = sized(&mut self.features, n * f);
         if let Some(l0) = lay.convs.first() {
             assert_eq!(input.images.len(), n * IMAGE_CHANNELS * l0.side * l0.side);
-            self.camera.forward(lay, p, input.images, features, f);
+            self.camera
+                .forward(lay, p, net.conv, input.images, features, f);
         }
         self.lstm(lay, p, input.vectors);
         let hd = lay.lstm.hidden;
@@ -181,16 +190,16 @@ impl Pass {
     }
 
     /// Gradients of every parameter into `grads` (overwritten) for `dq = dLoss/dQ`
-    /// `[n, 13]`, after [`Pass::forward`] on the same `p`.
+    /// `[n, 13]`, after [`Pass::forward`] on the same `net`.
     pub fn backward(
         &mut self,
         lay: &Layout,
-        p: &[f32],
+        net: Net,
         dq: &[f32],
         grads: &mut [f32],
         sc: &mut Scratch,
     ) {
-        let n = self.n;
+        let (n, p) = (self.n, net.p);
         let f = lay.features();
         // Dueling: dV = sum of dQ; dA = dQ - its mean.
         let mut dv = std::mem::take(&mut sc.d[0]);
@@ -241,7 +250,7 @@ impl Pass {
         sc.d = [dv, da];
         self.lstm_backward(lay, p, grads, sc);
         if !lay.convs.is_empty() {
-            self.camera.backward(lay, &sc.dfeatures, f, grads);
+            self.camera.backward(lay, net.conv, &sc.dfeatures, f, grads);
         }
     }
 

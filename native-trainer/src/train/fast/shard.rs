@@ -11,15 +11,15 @@ use ecodrive_core::agent::ACTION_COUNT;
 use ecodrive_core::network::agent::argmax;
 
 use super::layout::{Layout, VECTOR_LEN};
-use super::net::{Input, Pass, Scratch};
+use super::net::{Input, Net, Pass, Scratch};
 use crate::train::learner::{Batch, LearnConfig};
 
 /// What every shard of one update reads.
 #[derive(Debug, Clone, Copy)]
 pub struct Step<'a> {
     pub lay: &'a Layout,
-    pub online: &'a [f32],
-    pub target: &'a [f32],
+    pub online: Net<'a>,
+    pub target: Net<'a>,
     pub cfg: LearnConfig,
     pub batch: &'a Batch,
     /// Also compute the gradients (false: the loss alone).
