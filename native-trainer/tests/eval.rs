@@ -40,11 +40,7 @@ fn small_eval(out: &Path) -> Output {
 fn small_grid_writes_runs_summary_and_plots() {
     let out = out_dir("small");
     let run = small_eval(&out);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    common::assert_ok(&run);
 
     let csv = std::fs::read_to_string(out.join("runs.csv")).unwrap();
     let mut lines = csv.lines();

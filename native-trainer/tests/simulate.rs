@@ -18,11 +18,7 @@ fn the_shipped_policy_drives_simulate_and_hrl_needs_weights() {
     let base = ["--scenario", "C30S20", "--duration", "130", "--out", csv];
 
     let run = simulate(&[&base[..], &["--policy", "hrl", "--weights", policy]].concat());
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    common::assert_ok(&run);
     let text = std::fs::read_to_string(&out).unwrap();
     // The ego enters after the 120 s warm-up and is driven forward from its entry speed.
     let ego: Vec<f64> = text

@@ -13,6 +13,30 @@ fn out_dir(name: &str) -> PathBuf {
     dir
 }
 
+/// `ecodrive simulate` with a runs.csv row's scenario, seed, policy and demand (and
+/// `extra`) prints that same row.
+fn reruns_alone(header: &str, row: &str, extra: &[&str], traj: &Path) {
+    let f: Vec<&str> = row.split(',').collect();
+    let mut args = vec![
+        "--scenario",
+        f[1],
+        "--seed",
+        f[4],
+        "--policy",
+        f[0],
+        "--demand",
+        f[14],
+        "--metrics",
+        "--out",
+        traj.to_str().unwrap(),
+    ];
+    args.extend(extra);
+    let again = common::ecodrive("simulate", &args);
+    common::assert_ok(&again);
+    let printed = String::from_utf8_lossy(&again.stdout);
+    assert_eq!(printed.lines().collect::<Vec<_>>(), [header, row]);
+}
+
 #[test]
 fn a_stress_sweep_lists_its_runs_so_that_each_reruns_alone() {
     let out = out_dir("sweep");
@@ -37,12 +61,8 @@ fn a_stress_sweep_lists_its_runs_so_that_each_reruns_alone() {
             out.to_str().unwrap(),
         ],
     );
+    common::assert_ok(&run);
     let stdout = String::from_utf8_lossy(&run.stdout);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
     assert!(stdout.contains("12 runs (2 grid, 10 stress)"), "{stdout}");
 
     let csv = std::fs::read_to_string(out.join("runs.csv")).unwrap();
@@ -69,31 +89,7 @@ fn a_stress_sweep_lists_its_runs_so_that_each_reruns_alone() {
 
     // Every stress run of one policy reruns alone to the same row.
     for r in stress.iter().filter(|r| r.starts_with("graph,")) {
-        let f: Vec<&str> = r.split(',').collect();
-        let traj = out.join("rerun.csv");
-        let again = common::ecodrive(
-            "simulate",
-            &[
-                "--scenario",
-                f[1],
-                "--seed",
-                f[4],
-                "--policy",
-                f[0],
-                "--demand",
-                f[14],
-                "--metrics",
-                "--out",
-                traj.to_str().unwrap(),
-            ],
-        );
-        let printed = String::from_utf8_lossy(&again.stdout);
-        assert!(
-            again.status.success(),
-            "{}",
-            String::from_utf8_lossy(&again.stderr)
-        );
-        assert_eq!(printed.lines().collect::<Vec<_>>(), [header, r]);
+        reruns_alone(header, r, &[], &out.join("rerun.csv"));
     }
 
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
@@ -171,11 +167,7 @@ fn hrl_runs_in_lockstep_are_bit_for_bit_the_runs_alone() {
                 out.to_str().unwrap(),
             ],
         );
-        assert!(
-            run.status.success(),
-            "{}",
-            String::from_utf8_lossy(&run.stderr)
-        );
+        common::assert_ok(&run);
         std::fs::read_to_string(out.join("runs.csv")).unwrap()
     };
     let alone = csv("0");
@@ -185,31 +177,6 @@ fn hrl_runs_in_lockstep_are_bit_for_bit_the_runs_alone() {
     let mut lines = alone.lines();
     let header = lines.next().unwrap();
     let row = lines.find(|r| r.contains(",stress,")).unwrap();
-    let f: Vec<&str> = row.split(',').collect();
     let traj = out_dir("lockstep-rerun").with_extension("csv");
-    let again = common::ecodrive(
-        "simulate",
-        &[
-            "--scenario",
-            f[1],
-            "--seed",
-            f[4],
-            "--policy",
-            "hrl",
-            "--weights",
-            policy,
-            "--demand",
-            f[14],
-            "--metrics",
-            "--out",
-            traj.to_str().unwrap(),
-        ],
-    );
-    assert!(
-        again.status.success(),
-        "{}",
-        String::from_utf8_lossy(&again.stderr)
-    );
-    let printed = String::from_utf8_lossy(&again.stdout);
-    assert_eq!(printed.lines().collect::<Vec<_>>(), [header, row]);
+    reruns_alone(header, row, &["--weights", policy], &traj);
 }

@@ -10,3 +10,12 @@ pub fn ecodrive(command: &str, args: &[&str]) -> Output {
         .output()
         .expect("the ecodrive binary runs")
 }
+
+/// Asserts that a run succeeded, with its stderr in the failure message.
+pub fn assert_ok(run: &Output) {
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+}
