@@ -99,7 +99,8 @@ impl<S: ActionSource> HybridAgent<S> {
     /// The agent with the camera on when the source uses it, scaled as the source was
     /// trained (or as each world's configuration says, for an untrained source).
     pub fn new(source: S) -> Self {
-        let observer = Observer::new(source.trained_scaling(), source.uses_camera());
+        let observer = Observer::new(source.trained_scaling(), source.uses_camera())
+            .deciding_every(source.trained_decision_every());
         Self {
             source,
             pilot: Pilot::new(observer),

@@ -62,7 +62,8 @@ pub fn run_lockstep<S: BatchSource>(
     worlds: Vec<World>,
     mut ended: impl FnMut(usize),
 ) -> Result<Vec<World>> {
-    let observer = Observer::new(source.trained_scaling(), source.uses_camera());
+    let observer = Observer::new(source.trained_scaling(), source.uses_camera())
+        .deciding_every(source.trained_decision_every());
     let mut runs: Vec<Run> = worlds
         .into_iter()
         .map(|world| Run {

@@ -122,6 +122,8 @@ impl ImageStack {
 pub struct Observer {
     /// The scaling a trained network expects (None: whatever the world's is).
     trained: Option<ObsScaling>,
+    /// The decision period a trained network acts at (None: the world's).
+    trained_every: Option<u64>,
     /// The world's scaling and decision period, read at the episode's first observation
     /// (None before it).
     episode: Option<(ObsScaling, u64)>,
@@ -138,12 +140,20 @@ impl Observer {
     pub fn new(trained: Option<ObsScaling>, camera: bool) -> Self {
         Self {
             trained,
+            trained_every: None,
             episode: None,
             steps: 0,
             vectors: VectorStack::default(),
             camera: camera.then(|| (Camera::new(), ImageStack::default())),
             obs: None,
         }
+    }
+
+    /// Decides every `every` physics steps whatever the world's `ego.decision_every` says
+    /// (None: as the world says): a network acts at the period it was trained at.
+    pub fn deciding_every(mut self, every: Option<u64>) -> Self {
+        self.trained_every = every;
+        self
     }
 
     /// Forgets the episode: the next observation is a first decision.
@@ -179,7 +189,11 @@ impl Observer {
         if let Some(trained) = &self.trained {
             trained.check_fits(&scaling)?;
         }
-        let e = (scaling, cfg.ego.decision_every as u64);
+        let every = self
+            .trained_every
+            .unwrap_or(cfg.ego.decision_every as u64)
+            .max(1);
+        let e = (scaling, every);
         self.episode = Some(e);
         Ok(e)
     }

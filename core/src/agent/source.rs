@@ -25,6 +25,12 @@ pub trait ActionSource {
     fn trained_scaling(&self) -> Option<ObsScaling> {
         None
     }
+
+    /// Physics steps per decision the source was trained at; None: the world's
+    /// `ego.decision_every`.
+    fn trained_decision_every(&self) -> Option<u64> {
+        None
+    }
 }
 
 /// Picks the learned actions of many agents at once: the evaluation steps many runs in
@@ -41,6 +47,11 @@ pub trait BatchSource {
 
     /// As [`ActionSource::trained_scaling`].
     fn trained_scaling(&self) -> Option<ObsScaling> {
+        None
+    }
+
+    /// As [`ActionSource::trained_decision_every`].
+    fn trained_decision_every(&self) -> Option<u64> {
         None
     }
 }

@@ -72,6 +72,8 @@ pub struct NetworkSource {
     device: Device,
     /// The scaling it was trained with (None: a network made for tests, fed any world's).
     scaling: Option<ObsScaling>,
+    /// The decision period it was trained at (None: the world's).
+    every: Option<u64>,
 }
 
 impl NetworkSource {
@@ -80,6 +82,7 @@ impl NetworkSource {
             net,
             device,
             scaling: None,
+            every: None,
         }
     }
 }
@@ -96,6 +99,10 @@ impl ActionSource for NetworkSource {
     fn trained_scaling(&self) -> Option<ObsScaling> {
         self.scaling
     }
+
+    fn trained_decision_every(&self) -> Option<u64> {
+        self.every
+    }
 }
 
 /// Greedy actions of a Q-network for many observations at once, each the action
@@ -104,6 +111,7 @@ impl ActionSource for NetworkSource {
 pub struct BatchNetworkSource {
     net: BatchNet,
     scaling: ObsScaling,
+    every: u64,
 }
 
 impl BatchSource for BatchNetworkSource {
@@ -122,6 +130,10 @@ impl BatchSource for BatchNetworkSource {
     fn trained_scaling(&self) -> Option<ObsScaling> {
         Some(self.scaling)
     }
+
+    fn trained_decision_every(&self) -> Option<u64> {
+        Some(self.every)
+    }
 }
 
 impl Weights {
@@ -138,6 +150,7 @@ impl Weights {
     pub fn agent(&self, world: &WorldConfig) -> Result<HybridAgent<NetworkSource>> {
         Ok(HybridAgent::new(NetworkSource {
             scaling: Some(self.scaling_for(world)?),
+            every: Some(self.manifest.decision_every),
             ..NetworkSource::new(self.net.clone(), Device::Cpu)
         }))
     }
@@ -147,6 +160,7 @@ impl Weights {
         Ok(BatchNetworkSource {
             net: self.batch.clone(),
             scaling: self.scaling_for(world)?,
+            every: self.manifest.decision_every,
         })
     }
 }

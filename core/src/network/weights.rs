@@ -39,6 +39,14 @@ pub struct Manifest {
     /// The reward weights it was trained for (absent in early manifests: the paper's).
     #[serde(default)]
     pub reward: RewardWeights,
+    /// Physics steps per decision it was trained at (absent in early manifests: the
+    /// paper's 4); the agent decides at this period in any world.
+    #[serde(default = "paper_decision_every")]
+    pub decision_every: u64,
+}
+
+fn paper_decision_every() -> u64 {
+    crate::config::EgoConfig::default().decision_every as u64
 }
 
 impl Manifest {
@@ -62,6 +70,7 @@ impl Manifest {
             seed,
             commit: commit.to_string(),
             reward: RewardWeights::default(),
+            decision_every: paper_decision_every(),
         }
     }
 
@@ -112,6 +121,12 @@ impl Manifest {
         }
         m.scaling()?;
         m.net.validate()?;
+        if !(1..=1000).contains(&m.decision_every) {
+            return Err(Error::Weights(format!(
+                "manifest: decision_every = {} (1..=1000 physics steps)",
+                m.decision_every
+            )));
+        }
         Ok(m)
     }
 }
@@ -258,6 +273,40 @@ mod tests {
             err.contains("another world") && err.contains("d_r"),
             "{err}"
         );
+    }
+
+    /// A policy trained at another decision period decides at that period in any world,
+    /// one at a time and in lockstep; early manifests mean the paper's 4.
+    #[test]
+    fn a_network_decides_at_the_period_it_was_trained_at() {
+        use crate::agent::lockstep::run_lockstep;
+        use crate::world::World;
+        let (_, bytes, json) = travelling(Preset::Vector, 2);
+        let mut m = Manifest::from_json(&json).unwrap();
+        assert_eq!(m.decision_every, 4, "the paper's by default");
+        m.decision_every = 12;
+        let weights = Weights::from_bytes(&m.to_json().unwrap(), &bytes, &Device::Cpu).unwrap();
+        let world_cfg = WorldConfig::default();
+        let world = || {
+            let scenario: crate::Scenario = "C30S30".parse().unwrap();
+            let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(5);
+            World::new(&world_cfg, Some(scenario.entry()), &mut rng).unwrap()
+        };
+        let mut agent = weights.agent(&world_cfg).unwrap();
+        let (mut w, mut driven) = (world(), 0u64);
+        while w.ego_run().is_none_or(|r| !r.done()) {
+            driven += u64::from(crate::policy::ego_drives(&w));
+            crate::policy::step_with(&mut w, &mut agent).unwrap();
+        }
+        assert!(driven > 1000, "{driven}");
+        assert_eq!(agent.decisions(), driven.div_ceil(12));
+        let mut source = weights.batch_source(&world_cfg).unwrap();
+        let ends = run_lockstep(&mut source, vec![world()], |_| {}).unwrap();
+        let metrics = |w: &World| w.ego_run().unwrap().metrics();
+        assert_eq!(metrics(&ends[0]), metrics(&w), "lockstep decides alike");
+        m.decision_every = 0;
+        let err = Manifest::from_json(&m.to_json().unwrap()).unwrap_err();
+        assert!(err.to_string().contains("decision_every"), "{err}");
     }
 
     /// Truncated or bit-flipped weights and manifests are errors (or, where a flip only

@@ -53,6 +53,7 @@ fn commit() -> String {
 fn write(part: &PolicyPart, out: &Path) -> Result<()> {
     let manifest = Manifest {
         reward: part.cfg.reward,
+        decision_every: part.cfg.decision_every as u64,
         ..Manifest::new(
             part.cfg.preset.name(),
             part.cfg.net.clone(),

@@ -20,7 +20,9 @@ use super::learner::Learner;
 use super::replay::Replay;
 use super::run::{Episode, Journey, Trainer};
 
-const MAGIC: &[u8; 16] = b"ecodrive-ckpt-1\n";
+const MAGIC: &[u8; 16] = b"ecodrive-ckpt-2\n";
+/// Checkpoints from before n-step returns (their transitions have no step count).
+const MAGIC_1: &[u8; 16] = b"ecodrive-ckpt-1\n";
 
 /// A ChaCha8 stream's exact position.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -98,8 +100,13 @@ fn header(
     r: &mut Reader,
     device: &Device,
 ) -> Result<(State, HashMap<String, candle_core::Tensor>)> {
-    if r.bytes(MAGIC.len())? != MAGIC {
-        bail!("not an ecodrive checkpoint");
+    match r.bytes(MAGIC.len())? {
+        m if m == MAGIC => {}
+        m if m == MAGIC_1 => bail!(
+            "a checkpoint of an earlier format (before n-step returns): resume it with the \
+             build that wrote it, or start a new run"
+        ),
+        _ => bail!("not an ecodrive checkpoint"),
     }
     let n = r.usize()?;
     let state: State = serde_json::from_slice(r.bytes(n)?).context("checkpoint state")?;
@@ -112,6 +119,7 @@ fn header(
 pub fn from_bytes(bytes: &[u8], device: &Device) -> Result<Trainer> {
     let mut r = Reader::new(bytes);
     let (state, tensors) = header(&mut r, device)?;
+    state.cfg.validate().context("checkpoint config")?;
     let replay = Replay::read(&mut r)?;
     let mut learner = Learner::new(&state.cfg.net, state.cfg.learn, state.seed, device)?;
     learner.load_state(&tensors, state.adam_steps)?;

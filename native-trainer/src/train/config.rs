@@ -1,7 +1,9 @@
 //! Training hyperparameters by preset. `paper` is the paper's table (SPEC.md); the others
 //! change sizes and counts, never the pipeline.
 
+use anyhow::{Context, Result, bail};
 use ecodrive_core::agent::{EnvConfig, RewardWeights};
+use ecodrive_core::config::{EgoConfig, WorldConfig};
 use ecodrive_core::network::{NetConfig, Preset};
 use serde::{Deserialize, Serialize};
 
@@ -33,17 +35,125 @@ pub struct TrainConfig {
     /// The LSTR reward's weights (the paper's table unless `--reward` changes them).
     #[serde(default)]
     pub reward: RewardWeights,
+    /// Returns over this many decisions (1: one-step TD targets).
+    #[serde(default = "one")]
+    pub n_step: usize,
+    /// Physics steps (of 0.02 s) per decision: the paper's 4 (0.08 s), or longer to hold
+    /// each action longer. The exported policy decides at the same period.
+    #[serde(default = "paper_decision_every")]
+    pub decision_every: usize,
+}
+
+fn one() -> usize {
+    1
+}
+
+fn paper_decision_every() -> usize {
+    EgoConfig::default().decision_every
 }
 
 impl TrainConfig {
     /// The training environment: the default world, this run's reward, the camera when
     /// the network reads it.
     pub fn env(&self) -> EnvConfig {
+        let mut world = WorldConfig::default();
+        world.ego.decision_every = self.decision_every;
         EnvConfig {
+            world,
             weights: self.reward,
             camera: self.net.conv.is_some(),
             ..EnvConfig::default()
         }
+    }
+
+    /// Checks every field, naming the one out of range.
+    pub fn validate(&self) -> Result<()> {
+        let range = |name: &str, ok: bool, want: &str, v: String| {
+            if ok {
+                Ok(())
+            } else {
+                bail!("training config: {name} = {v} ({want})")
+            }
+        };
+        let unit = |v: f64| v.is_finite() && (0.0..=1.0).contains(&v);
+        let l = &self.learn;
+        range("steps", self.steps >= 1, ">= 1", self.steps.to_string())?;
+        range(
+            "batch",
+            (1..=4096).contains(&self.batch),
+            "1..=4096",
+            self.batch.to_string(),
+        )?;
+        range(
+            "replay",
+            self.replay >= self.batch,
+            ">= batch",
+            self.replay.to_string(),
+        )?;
+        for (name, v) in [
+            ("train_every", self.train_every),
+            ("target_every", self.target_every),
+            ("eps_steps", self.eps_steps),
+            ("checkpoint_every", self.checkpoint_every),
+        ] {
+            range(name, v >= 1, ">= 1", v.to_string())?;
+        }
+        for (name, v) in [
+            ("learn.gamma", l.gamma),
+            ("eps_start", self.eps_start),
+            ("eps_end", self.eps_end),
+            ("alpha", self.alpha),
+            ("beta_start", self.beta_start),
+        ] {
+            range(name, unit(v), "0..=1", v.to_string())?;
+        }
+        range(
+            "learn.lr",
+            l.lr.is_finite() && l.lr > 0.0 && l.lr <= 1.0,
+            "0 < lr <= 1",
+            l.lr.to_string(),
+        )?;
+        range(
+            "n_step",
+            (1..=64).contains(&self.n_step),
+            "1..=64",
+            self.n_step.to_string(),
+        )?;
+        self.net.validate()?;
+        self.env().validate()?;
+        Ok(())
+    }
+
+    /// The config with `key=value` pairs applied over its JSON fields (dotted for nested
+    /// ones: `learn.gamma=0.995`, `n_step=3`), then validated. Only existing fields can be
+    /// set, to values of their type.
+    pub fn with_sets(self, pairs: &[String]) -> Result<Self> {
+        let mut json = serde_json::to_value(&self)?;
+        for pair in pairs.iter().flat_map(|p| p.split(',')).map(str::trim) {
+            if pair.is_empty() {
+                continue;
+            }
+            let (key, value) = pair
+                .split_once('=')
+                .with_context(|| format!("--set `{pair}` is not KEY=VALUE"))?;
+            let (key, value) = (key.trim(), value.trim());
+            let mut slot = &mut json;
+            for part in key.split('.') {
+                slot = slot
+                    .get_mut(part)
+                    .with_context(|| format!("--set: no training setting `{key}`"))?;
+            }
+            if slot.is_object() {
+                bail!("--set: `{key}` is a group; set one of its fields");
+            }
+            *slot = serde_json::from_str(value)
+                .or_else(|_| serde_json::to_value(value))
+                .with_context(|| format!("--set {key}: `{value}`"))?;
+        }
+        let cfg: TrainConfig =
+            serde_json::from_value(json).with_context(|| format!("--set {}", pairs.join(",")))?;
+        cfg.validate()?;
+        Ok(cfg)
     }
 
     pub fn preset(preset: Preset) -> Self {
@@ -70,6 +180,8 @@ impl TrainConfig {
             beta_start: 0.4,
             checkpoint_every: 50_000,
             reward: RewardWeights::default(),
+            n_step: 1,
+            decision_every: paper_decision_every(),
         };
         match preset {
             Preset::Paper => base,

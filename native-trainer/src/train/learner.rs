@@ -36,7 +36,8 @@ pub struct Batch {
     pub next_vectors: Vec<f32>,
     pub actions: Vec<u32>,
     pub rewards: Vec<f32>,
-    /// 0 for true ends (no bootstrap), 1 otherwise.
+    /// The target's bootstrap scale besides gamma: 0 for true ends, 1 for one-step
+    /// transitions, gamma^(n-1) for n-step ones.
     pub not_done: Vec<f32>,
     pub weights: Vec<f32>,
 }

@@ -24,17 +24,45 @@ pub type Sequence = [[f32; OBS_LEN]; STACK];
 /// Added to |TD| so no transition's priority reaches zero.
 const PRIORITY_EPS: f64 = 1e-6;
 
-/// One stored decision. Camera stacks are frame ids, oldest first.
-#[derive(Debug, Clone, PartialEq)]
+/// One stored decision, or `steps` consecutive ones of an n-step return. Camera stacks are
+/// frame ids, oldest first.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Transition {
     pub frames: [u64; STACK],
     pub next_frames: [u64; STACK],
     pub vectors: Sequence,
     pub next_vectors: Sequence,
     pub action: u8,
+    /// The (discounted) reward over its `steps` decisions.
     pub reward: f32,
     /// A true end (exit or collision): no bootstrap. Time-limit ends are not terminal.
     pub terminal: bool,
+    /// Decisions from the state to the next state (the target bootstraps with
+    /// gamma^steps).
+    pub steps: u8,
+}
+
+impl Transition {
+    /// The n-step transition over `run` (consecutive one-step transitions of an episode):
+    /// the first's state and action, the last's next state, rewards discounted by `gamma`.
+    pub fn n_step(run: &[Transition], gamma: f64) -> Transition {
+        let (first, last) = (&run[0], &run[run.len() - 1]);
+        if run.len() == 1 {
+            return first.clone();
+        }
+        let mut reward = 0.0;
+        for t in run.iter().rev() {
+            reward = f64::from(t.reward) + gamma * reward;
+        }
+        Transition {
+            next_frames: last.next_frames,
+            next_vectors: last.next_vectors,
+            reward: reward as f32,
+            terminal: last.terminal,
+            steps: run.len() as u8,
+            ..first.clone()
+        }
+    }
 }
 
 /// Frames by id, oldest first; ids grow by one per stored frame.
@@ -214,6 +242,7 @@ impl Replay {
             w.u8(t.action);
             w.f32(t.reward);
             w.u8(u8::from(t.terminal));
+            w.u8(t.steps);
         }
         for p in self.tree.leaves() {
             w.f64(*p);
@@ -252,7 +281,14 @@ impl Replay {
                 action: r.u8()?,
                 reward: r.f32()?,
                 terminal: r.u8()? != 0,
+                steps: r.u8()?,
             });
+            if !(1..=64).contains(&items[items.len() - 1].steps) {
+                bail!(
+                    "replay: a transition of {} steps",
+                    items[items.len() - 1].steps
+                );
+            }
         }
         let leaves: Vec<f64> = (0..capacity).map(|_| r.f64()).collect::<Result<_, _>>()?;
         let base = r.u64()?;
@@ -288,6 +324,7 @@ mod tests {
             action: 3,
             reward: r,
             terminal: false,
+            steps: 1,
         }
     }
 

@@ -48,6 +48,10 @@ pub struct Episode {
     pub ret: f64,
     pub gp: f64,
     pub v_sum: f64,
+    /// The last decisions' one-step transitions not yet stored (fewer than `n_step`): each
+    /// is stored as an n-step transition once the decisions after it are known.
+    #[serde(default)]
+    pub pending: Vec<Transition>,
 }
 
 pub struct Trainer {
@@ -101,6 +105,7 @@ impl Trainer {
                 ret: 0.0,
                 gp: 0.0,
                 v_sum: 0.0,
+                pending: Vec::new(),
             },
             obs: Obs {
                 vectors: [[0.0; OBS_LEN]; STACK],
@@ -138,6 +143,7 @@ impl Trainer {
             ret: 0.0,
             gp: 0.0,
             v_sum: 0.0,
+            pending: Vec::new(),
         };
         Ok(())
     }
@@ -181,25 +187,24 @@ impl Trainer {
             self.ep.frames.rotate_left(1);
             self.ep.frames[STACK - 1] = id;
         }
-        self.replay.push(
-            Transition {
-                frames: before,
-                next_frames: self.ep.frames,
-                vectors: self.obs.vectors,
-                next_vectors: s.obs.vectors,
-                action: action as u8,
-                reward: s.reward as f32,
-                terminal: s.terminated,
-            },
-            self.ep.frames[0],
-        );
+        let done = s.terminated || s.truncated;
+        self.ep.pending.push(Transition {
+            frames: before,
+            next_frames: self.ep.frames,
+            vectors: self.obs.vectors,
+            next_vectors: s.obs.vectors,
+            action: action as u8,
+            reward: s.reward as f32,
+            terminal: s.terminated,
+            steps: 1,
+        });
+        self.store(done);
         self.ep.actions.push(action as u8);
         self.ep.ret += s.reward;
         self.ep.gp += s.info.terms.gp;
         self.ep.v_sum += s.info.speed;
         self.step += 1;
         self.learn()?;
-        let done = s.terminated || s.truncated;
         let m = s.info.metrics;
         self.obs = s.obs;
         if !done {
@@ -229,6 +234,24 @@ impl Trainer {
         self.episodes += 1;
         self.start_episode()?;
         Ok(Some(journey))
+    }
+
+    /// Stores the pending decisions whose n-step returns are complete: the oldest once
+    /// `n_step` are pending, all of them (with shorter returns) when the episode is `done`.
+    fn store(&mut self, done: bool) {
+        let n = self.cfg.n_step;
+        while self.ep.pending.len() >= n || (done && !self.ep.pending.is_empty()) {
+            let k = self.ep.pending.len().min(n);
+            let t = Transition::n_step(&self.ep.pending[..k], self.cfg.learn.gamma);
+            self.ep.pending.remove(0);
+            // Frames the running episode still needs: its stack's and the pending ones'.
+            let keep = self
+                .ep
+                .pending
+                .first()
+                .map_or(self.ep.frames[0], |p| p.frames[0].min(self.ep.frames[0]));
+            self.replay.push(t, keep);
+        }
     }
 
     fn learn(&mut self) -> Result<()> {
@@ -264,6 +287,7 @@ impl Trainer {
             not_done: Vec::with_capacity(n),
             weights,
         };
+        let gamma = self.cfg.learn.gamma;
         for (k, &slot) in slots.iter().enumerate() {
             let t = self.replay.get(slot);
             if camera {
@@ -279,7 +303,12 @@ impl Trainer {
             b.next_vectors.extend(t.next_vectors.iter().flatten());
             b.actions.push(u32::from(t.action));
             b.rewards.push(t.reward);
-            b.not_done.push(if t.terminal { 0.0 } else { 1.0 });
+            // The learner bootstraps with gamma * not_done: an n-step return's gamma^n.
+            b.not_done.push(if t.terminal {
+                0.0
+            } else {
+                gamma.powi(i32::from(t.steps) - 1) as f32
+            });
         }
         Ok(b)
     }

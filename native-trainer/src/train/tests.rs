@@ -6,6 +6,7 @@ use ecodrive_core::network::Preset;
 
 use super::checkpoint;
 use super::config::TrainConfig;
+use super::replay::Transition;
 use super::run::Trainer;
 
 fn smoke(steps: u64) -> TrainConfig {
@@ -132,6 +133,10 @@ fn a_checkpoint_round_trips_and_resume_ends_where_an_uninterrupted_run_does() {
     assert_eq!(resumed.replay(), straight.replay());
     assert_eq!(params(&resumed), params(&straight), "bit-identical weights");
     assert!(checkpoint::from_bytes(&bytes[..bytes.len() / 2], &dev).is_err());
+    let mut old = bytes.clone();
+    old[..16].copy_from_slice(b"ecodrive-ckpt-1\n");
+    let err = format!("{:#}", checkpoint::from_bytes(&old, &dev).err().unwrap());
+    assert!(err.contains("earlier format"), "{err}");
 }
 
 /// Truncated and bit-flipped checkpoints are errors (or, where a flip only changes a
@@ -253,4 +258,86 @@ fn a_short_cpu_training_beats_random_actions() {
     let random = random_return(scenario, 5);
     println!("mean reward per decision: trained {trained:.4}, random {random:.4}");
     assert!(trained > random, "trained {trained} vs random {random}");
+}
+
+/// With n-step returns every decision is stored once, as the discounted return of the
+/// next n decisions from its state, and resume is still exact with decisions pending.
+#[test]
+fn n_step_returns_store_each_decision_once_and_resume_exactly() {
+    let dev = Device::Cpu;
+    let cfg = smoke(700)
+        .with_sets(&["n_step=3,learn.gamma=0.9".into()])
+        .unwrap();
+    assert_eq!((cfg.n_step, cfg.learn.gamma), (3, 0.9));
+    let one_step = smoke(700).with_sets(&["learn.gamma=0.9".into()]).unwrap();
+    let mut straight = Trainer::new(cfg.clone(), 9, &dev).unwrap();
+    let mut single = Trainer::new(one_step, 9, &dev).unwrap();
+    // Before learning starts both act alike: the same one-step decisions.
+    while single.step < cfg.observe {
+        single.step_once().unwrap();
+        straight.step_once().unwrap();
+    }
+    for k in 0..cfg.observe as usize - 3 {
+        let run: Vec<_> = (k..k + 3).map(|i| single.replay().get(i).clone()).collect();
+        let want = Transition::n_step(&run, 0.9);
+        assert_eq!(straight.replay().get(k), &want, "slot {k}");
+        assert_eq!(want.steps, 3);
+        let r = run[0].reward as f64 + 0.9 * run[1].reward as f64 + 0.81 * run[2].reward as f64;
+        assert!((f64::from(want.reward) - r).abs() < 1e-4 * r.abs().max(1.0));
+    }
+    let mut first = Trainer::new(cfg, 9, &dev).unwrap();
+    while first.step < 450 {
+        first.step_once().unwrap();
+    }
+    assert_eq!(
+        first.ep.pending.len(),
+        2,
+        "two decisions wait for their returns"
+    );
+    let mut resumed = checkpoint::from_bytes(&checkpoint::to_bytes(&first).unwrap(), &dev).unwrap();
+    while !straight.done() {
+        straight.step_once().unwrap();
+    }
+    while !resumed.done() {
+        resumed.step_once().unwrap();
+    }
+    assert_eq!(resumed.replay(), straight.replay());
+    assert_eq!(params(&resumed), params(&straight), "bit-identical weights");
+    let stored = straight.replay().len() + straight.ep.pending.len();
+    assert_eq!(stored as u64, straight.step, "each decision stored once");
+    // Episode ends store shorter returns: a terminal one has nothing to bootstrap.
+    let slots: Vec<usize> = (0..straight.replay().len()).collect();
+    let b = straight.batch(&slots, vec![1.0; slots.len()]).unwrap();
+    for (i, &s) in slots.iter().enumerate() {
+        let t = straight.replay().get(s);
+        let want = if t.terminal {
+            0.0
+        } else {
+            0.9f32.powi(i32::from(t.steps) - 1)
+        };
+        assert!((b.not_done[i] - want).abs() < 1e-6, "slot {s}");
+    }
+}
+
+#[test]
+fn settings_are_set_by_name_and_bad_ones_are_refused_by_name() {
+    let c = smoke(100)
+        .with_sets(&["alpha=0".into(), "decision_every=12, learn.lr=0.001".into()])
+        .unwrap();
+    assert_eq!((c.alpha, c.decision_every, c.learn.lr), (0.0, 12, 0.001));
+    assert_eq!(c.env().world.ego.decision_every, 12);
+    for (set, want) in [
+        ("gamma=0.9", "no training setting `gamma`"),
+        ("learn=1", "group"),
+        ("n_step", "KEY=VALUE"),
+        ("n_step=x", "n_step"),
+        ("n_step=0", "n_step = 0"),
+        ("learn.gamma=1.5", "learn.gamma"),
+        ("batch=0", "batch"),
+        ("decision_every=0", "decision_every"),
+        ("learn.lr=NaN", "learn.lr"),
+    ] {
+        let err = format!("{:#}", smoke(100).with_sets(&[set.into()]).unwrap_err());
+        assert!(err.contains(want), "{set}: {err}");
+    }
 }

@@ -41,8 +41,13 @@ pub struct Args {
     /// velocity 2, energy 0.1, time 0.002, lanechange 3, danger 1, gp 0.1).
     #[arg(long)]
     pub reward: Option<RewardWeights>,
+    /// Any other training setting, as KEY=VALUE over config.json's fields (dotted for
+    /// nested ones), e.g. `--set n_step=3,learn.gamma=0.995,decision_every=12,alpha=0`
+    /// (alpha 0: uniform replay). Applied after `--steps`; repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
     /// Continue from the run folder's checkpoint.
-    #[arg(long, conflicts_with_all = ["plain_dqn", "reward"])]
+    #[arg(long, conflicts_with_all = ["plain_dqn", "reward", "sets"])]
     pub resume: bool,
     /// Run on CUDA device 0 (needs the `cuda` feature).
     #[arg(long)]
@@ -81,6 +86,7 @@ pub fn run(args: Args) -> Result<()> {
         }
         cfg.learn.double = !args.plain_dqn;
         cfg.reward = args.reward.unwrap_or_default();
+        let cfg = cfg.with_sets(&args.sets)?;
         Trainer::new(cfg, args.seed, &dev)?
     };
     std::fs::create_dir_all(&args.out)
