@@ -155,6 +155,9 @@ function describePolicy(info) {
   const changed = Object.keys(paper)
     .filter((k) => info.reward[k] !== paper[k])
     .map((k) => `${k} weight ${info.reward[k]} (paper ${paper[k]})`);
+  if (info.reward.energy_unit === 'kw') {
+    changed.push('energy counted as mean power in kW');
+  }
   const reward = changed.length ? `reward: ${changed.join(', ')}` : "the paper's reward";
   const steps = info.steps.toLocaleString('en');
   return `Trained policy loaded: ${info.preset} preset, ${steps} decisions, ${reward}.`;

@@ -331,6 +331,7 @@ impl Env {
             phase: end.phase,
             remaining: end.remaining,
             energy_j: run.energy_truncated_j - run0.energy_truncated_j,
+            seconds: physics_steps as f64 * DT,
             since_entry: run.steps as f64 * DT,
             lane_change_started,
             overridden,

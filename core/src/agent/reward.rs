@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::world::Phase;
+use crate::world::{DT, Phase};
 
 /// |a| under this counts as "a = 0" in R_GP, m/s^2: the speed-limit clamp leaves float
 /// residue of either sign on an ego cruising at the limit, which is not braking.
@@ -19,6 +19,19 @@ pub struct RewardWeights {
     pub lanechange: f64,
     pub danger: f64,
     pub gp: f64,
+    /// What R_energy counts: the decision's truncated energy in kJ (the default), or the
+    /// mean power over the decision in kW, the reading of the paper's Algorithm 1 that adds
+    /// the ECM's output E(t). At the paper's 0.08 s decisions kW = 12.5 x kJ.
+    pub energy_unit: EnergyUnit,
+}
+
+/// The unit of the energy term ([`RewardWeights::energy_unit`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EnergyUnit {
+    #[default]
+    Kj,
+    Kw,
 }
 
 impl Default for RewardWeights {
@@ -30,12 +43,14 @@ impl Default for RewardWeights {
             lanechange: 3.0,
             danger: 1.0,
             gp: 0.1,
+            energy_unit: EnergyUnit::Kj,
         }
     }
 }
 
-/// `velocity=2,energy=0.5`: the named weights changed, the others the paper's. Unknown
-/// names and non-finite values are errors that name them.
+/// `velocity=2,energy=0.5`: the named weights changed, the others the paper's (and
+/// `energy_unit=kw` the energy term's unit). Unknown names and non-finite values are errors
+/// that name them.
 impl std::str::FromStr for RewardWeights {
     type Err = crate::Error;
 
@@ -47,13 +62,17 @@ impl std::str::FromStr for RewardWeights {
                 .split_once('=')
                 .ok_or_else(|| bad(format!("`{pair}` is not NAME=VALUE")))?;
             let (key, value) = (key.trim(), value.trim());
+            if key == "energy_unit" {
+                toml.push_str(&format!("{key} = {value:?}\n"));
+                continue;
+            }
             let v: f64 = value
                 .parse()
                 .map_err(|_| bad(format!("{key} = `{value}` is not a number")))?;
             if !v.is_finite() {
                 return Err(bad(format!("{key} = {v} is not finite")));
             }
-            if !key.chars().all(|c| c.is_ascii_lowercase()) {
+            if !key.chars().all(|c| c.is_ascii_lowercase() || c == '_') {
                 return Err(bad(format!("unknown weight `{key}`")));
             }
             toml.push_str(&format!("{key} = {v:?}\n"));
@@ -78,6 +97,8 @@ pub struct DecisionOutcome {
     pub remaining: f64,
     /// Truncated energy of the decision, J.
     pub energy_j: f64,
+    /// The decision's length, s.
+    pub seconds: f64,
     /// Seconds since the ego's entry.
     pub since_entry: f64,
     /// A lane change started during the decision.
@@ -135,7 +156,10 @@ pub fn r_gp(phase: Phase, v: f64, remaining: f64, d_r: f64, a: f64) -> f64 {
 pub fn lstr(o: &DecisionOutcome, w: &RewardWeights) -> RewardTerms {
     let mut t = RewardTerms {
         velocity: o.v / o.v_limit,
-        energy: -o.energy_j / 1000.0,
+        energy: match w.energy_unit {
+            EnergyUnit::Kj => -o.energy_j / 1000.0,
+            EnergyUnit::Kw => -o.energy_j / 1000.0 / o.seconds.max(DT),
+        },
         time: -o.since_entry,
         lanechange: if o.lane_change_started { -0.1 } else { 0.0 },
         danger: if o.overridden || o.collided {
@@ -226,6 +250,7 @@ mod tests {
             phase: Phase::Green,
             remaining: 10.0,
             energy_j: 2500.0,
+            seconds: 0.08,
             since_entry: 12.0,
             lane_change_started: false,
             overridden: false,
@@ -254,6 +279,18 @@ mod tests {
         assert_eq!((t.lanechange, t.danger, t.gp), (-0.1, -0.5, 0.2));
         let expected = 2.0 * 0.8 - 0.25 - 0.024 - 0.3 - 0.5 + 0.02;
         assert!((t.total - expected).abs() < 1e-12, "{}", t.total);
+    }
+
+    #[test]
+    fn the_energy_term_in_kw_is_the_decisions_mean_power() {
+        let w: RewardWeights = "energy_unit=kw".parse().unwrap();
+        assert_eq!((w.energy_unit, w.energy), (EnergyUnit::Kw, 0.1));
+        let t = lstr(&outcome(), &w);
+        assert!((t.energy - -2.5 / 0.08).abs() < 1e-9, "{}", t.energy);
+        let kj = lstr(&outcome(), &RewardWeights::default());
+        assert!((t.total - kj.total - 0.1 * (t.energy - kj.energy)).abs() < 1e-9);
+        let err = "energy_unit=mw".parse::<RewardWeights>().unwrap_err();
+        assert!(err.to_string().contains("energy_unit"), "{err}");
     }
 
     #[test]

@@ -38,7 +38,9 @@ pub struct Args {
     #[arg(long)]
     pub plain_dqn: bool,
     /// Reward weights to change, e.g. `energy=0.5,velocity=1` (the others stay the paper's:
-    /// velocity 2, energy 0.1, time 0.002, lanechange 3, danger 1, gp 0.1).
+    /// velocity 2, energy 0.1, time 0.002, lanechange 3, danger 1, gp 0.1), and
+    /// `energy_unit=kw` to count the energy term as the decision's mean power in kW instead
+    /// of its energy in kJ.
     #[arg(long)]
     pub reward: Option<RewardWeights>,
     /// Any other training setting, as KEY=VALUE over config.json's fields (dotted for
