@@ -5,7 +5,7 @@ use std::sync::OnceLock;
 
 use anyhow::{Context, Result};
 use candle_core::Device;
-use ecodrive_core::baselines::{GraphPolicy, IdmPolicy};
+use ecodrive_core::baselines::{GraphPolicy, IdmPolicy, OraclePolicy};
 use ecodrive_core::network::{BatchNetworkSource, Weights};
 use ecodrive_core::{Policy, WorldConfig};
 use rand::SeedableRng;
@@ -19,6 +19,9 @@ pub enum PolicyName {
     Graph,
     /// The hybrid agent around the trained network (`--weights`).
     Hrl,
+    /// The full-knowledge bound: GBTPA's search against the leaders of replays of the run
+    /// (docs/baselines.md).
+    Oracle,
 }
 
 /// `--policy NAME [--weights DIR]` of the commands that run one episode.
@@ -45,9 +48,8 @@ impl DriverArgs {
 /// built deep inside the parallel evaluation, which knows policies by name only).
 static HRL_WEIGHTS: OnceLock<Weights> = OnceLock::new();
 
-/// Loads `policy.safetensors` with the `manifest.json` beside it (or a folder holding
-/// both) for the `hrl` policy.
-fn load_hrl_weights(path: &Path) -> Result<()> {
+/// Reads `policy.safetensors` with the `manifest.json` beside it, or a folder holding both.
+pub fn read_weights(path: &Path) -> Result<Weights> {
     let (weights, manifest) = if path.is_dir() {
         (path.join("policy.safetensors"), path.join("manifest.json"))
     } else {
@@ -55,8 +57,13 @@ fn load_hrl_weights(path: &Path) -> Result<()> {
     };
     let read = |p: &Path| std::fs::read(p).with_context(|| format!("reading {}", p.display()));
     let json = String::from_utf8(read(&manifest)?).context("manifest.json is not UTF-8")?;
-    let loaded = Weights::from_bytes(&json, &read(&weights)?, &Device::Cpu)
-        .with_context(|| format!("loading {}", weights.display()))?;
+    Weights::from_bytes(&json, &read(&weights)?, &Device::Cpu)
+        .with_context(|| format!("loading {}", weights.display()))
+}
+
+/// Loads the network of the `hrl` policy ([`read_weights`]).
+fn load_hrl_weights(path: &Path) -> Result<()> {
+    let loaded = read_weights(path)?;
     // A command loads one network; a second load would leave the first in use, silently.
     HRL_WEIGHTS
         .set(loaded)
@@ -79,6 +86,7 @@ pub fn make_policy(name: PolicyName, cfg: &WorldConfig) -> Result<Box<dyn Policy
     Ok(match name {
         PolicyName::Idm => Box::new(IdmPolicy::new()),
         PolicyName::Graph => Box::new(GraphPolicy::new(cfg)?),
+        PolicyName::Oracle => Box::new(OraclePolicy::new(cfg)?),
         PolicyName::Hrl => {
             let w = HRL_WEIGHTS
                 .get()

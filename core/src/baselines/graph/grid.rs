@@ -27,6 +27,11 @@ pub struct Planner {
     energy: EnergyParams,
     pub(super) a_max: f64,
     pub(super) v_limit: f64,
+    /// The stop line's position, m, and the ego IDM's standstill gap (m) and time headway
+    /// (s): where known leaders ([`super::KnownLeaders`]) put the plan's nodes.
+    pub(super) stop_line: f64,
+    pub(super) follow_s0: f64,
+    pub(super) follow_t: f64,
     pub(super) speeds: Vec<f64>,
     /// Per level: the inclusive range of levels one stage can reach within |a| <= a_max.
     pub(super) reach: Vec<(usize, usize)>,
@@ -92,6 +97,9 @@ impl Planner {
             energy: cfg.energy,
             a_max,
             v_limit,
+            stop_line: cfg.road.stop_line,
+            follow_s0: cfg.ego.idm_s0,
+            follow_t: cfg.ego.idm_t,
             reach: Vec::with_capacity(ns),
             edge_t: vec![f64::INFINITY; ns * ns],
             edge_c: vec![f64::INFINITY; ns * ns],

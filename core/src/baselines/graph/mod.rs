@@ -10,12 +10,14 @@
 
 mod bound;
 mod grid;
+mod leaders;
 mod plan;
 mod policy;
 mod search;
 mod upper;
 
 pub use grid::Planner;
+pub use leaders::KnownLeaders;
 pub use plan::{Plan, PlanNode, Sample, Window, green_windows};
 pub use policy::GraphPolicy;
 pub use search::MIN_PLAN_DISTANCE;

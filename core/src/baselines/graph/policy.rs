@@ -2,7 +2,9 @@
 //! limit to the exit, under the IDM ego's car-following guard, emergency brake, lane-change
 //! rule and signal obedience.
 
-use super::{GraphParams, MIN_PLAN_DISTANCE, Plan, Planner, green_windows};
+use std::sync::Arc;
+
+use super::{GraphParams, KnownLeaders, MIN_PLAN_DISTANCE, Plan, Planner, green_windows};
 use crate::baselines::idm::{BaselineRules, follow_guard, idm_accel};
 use crate::config::WorldConfig;
 use crate::ego::sensors::Perception;
@@ -45,6 +47,9 @@ struct Follower {
     plan: Option<(f64, Plan)>,
     /// World time of the last planning attempt.
     last_plan: f64,
+    /// The leaders a replay showed (the full-knowledge bound's planner); None: GBTPA,
+    /// which knows only the signal.
+    known: Option<Arc<KnownLeaders>>,
     plans_made: u32,
 }
 
@@ -62,9 +67,26 @@ impl GraphPolicy {
                 planner: Planner::new(cfg, params)?,
                 plan: None,
                 last_plan: f64::NEG_INFINITY,
+                known: None,
                 plans_made: 0,
             },
         })
+    }
+
+    /// The same driver planning behind `leaders` (a recorded run's, sealed) instead of
+    /// ignoring the traffic ahead: every plan keeps the following gap to them
+    /// ([`Planner::plan_among`]); the guard, the brake and the rules are unchanged.
+    /// A plan behind known leaders does not go stale (what it plans against will happen),
+    /// so it is replaced only when the ego leaves it.
+    pub fn behind(mut self, leaders: Arc<KnownLeaders>) -> Self {
+        self.follower.known = Some(leaders);
+        self.follower.params.replan_every = f64::INFINITY;
+        self
+    }
+
+    /// The time price of its plans, J/s.
+    pub fn time_weight(&self) -> f64 {
+        self.follower.params.time_weight
     }
 
     /// The plan being followed, if any.
@@ -109,9 +131,10 @@ impl Follower {
             self.params.green_buffer,
             WINDOWS,
         );
+        let known = self.known.as_deref().map(|k| (k, now));
         self.plan = self
             .planner
-            .plan(p.d_r, p.v, &windows)
+            .plan_among(p.d_r, p.v, &windows, known)
             .map(|plan| (now, plan));
         self.last_plan = now;
         self.plans_made += 1;

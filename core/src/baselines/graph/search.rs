@@ -14,6 +14,7 @@
 
 use super::bound::CostToGo;
 use super::grid::{MAX_CELLS, Planner, WINDOWS_TRIED, max_time, min_time};
+use super::leaders::KnownLeaders;
 use super::plan::{Plan, PlanNode, Window};
 
 /// The first edge, from the ego's exact state, is at least this long (m), so that some grid
@@ -22,18 +23,14 @@ use super::plan::{Plan, PlanNode, Window};
 pub const MIN_PLAN_DISTANCE: f64 = 2.0;
 /// Parent of the labels the first edge reaches.
 const START: u32 = u32::MAX;
-/// Relative gaps above the start's lower bound tried in turn, the last one unbounded.
-const GAPS: [f64; 9] = [
-    0.001,
-    0.002,
-    0.005,
-    0.01,
-    0.02,
-    0.04,
-    0.08,
-    0.16,
-    f64::INFINITY,
+/// Relative gaps above the start's lower bound tried in turn, then no limit. GBTPA tries
+/// the first [`SIGNAL_GAPS`]; behind known leaders, which can hold the ego far above the
+/// bound (it knows only the signal), all of them (a pass under a finite limit is much
+/// cheaper than the unbounded one).
+const GAPS: [f64; 14] = [
+    0.001, 0.002, 0.005, 0.01, 0.02, 0.04, 0.08, 0.16, 0.32, 0.64, 1.28, 2.56, 5.12, 10.24,
 ];
+const SIGNAL_GAPS: usize = 8;
 
 /// A path to a node: cost so far (J), exact time (s from the plan's start), and the cost
 /// so far plus the lower bound on the rest (at the line: plus the terminal cost).
@@ -63,6 +60,9 @@ pub(super) struct Buffers {
     /// Per level, the least and most time to the line from the stage being filled.
     fast: Vec<f64>,
     slow: Vec<f64>,
+    /// Per level, the earliest time (s from the plan's start) the known leaders allow at
+    /// the stage being filled (minus infinity without them).
+    earliest: Vec<f64>,
     /// Levels of the best simple plan, and scratch for the next candidate.
     pub simple: Vec<usize>,
     pub scratch: Vec<usize>,
@@ -76,6 +76,7 @@ impl Buffers {
             parents: Vec::new(),
             fast: vec![0.0; levels],
             slow: vec![0.0; levels],
+            earliest: vec![f64::NEG_INFINITY; levels],
             simple: Vec::new(),
             scratch: Vec::new(),
         }
@@ -107,6 +108,8 @@ struct Filling<'a> {
     /// Per level, the least and most time from this stage to the line.
     fast: &'a [f64],
     slow: &'a [f64],
+    /// Per level, the earliest time the known leaders allow here.
+    earliest: &'a [f64],
     ctg: &'a CostToGo,
     terminal: &'a [f64],
     window: Window,
@@ -117,6 +120,8 @@ struct Filling<'a> {
     per_bucket: f64,
     /// Labels keyed above this are dropped.
     limit: f64,
+    /// Whether the limit dropped any label (if not, a wider limit finds nothing more).
+    cut: &'a mut bool,
 }
 
 impl Filling<'_> {
@@ -126,7 +131,10 @@ impl Filling<'_> {
     /// takes its cell's best-keyed slot, its earliest slot, both or neither.
     fn offer(&mut self, level: usize, t: f64, cost: f64, parent: u32) {
         let w = self.window;
-        if t + self.fast[level] > w.close || t + self.slow[level] < w.open {
+        if t + self.fast[level] > w.close
+            || t + self.slow[level] < w.open
+            || t < self.earliest[level]
+        {
             return;
         }
         let key = if self.stages_left == 0 {
@@ -138,6 +146,7 @@ impl Filling<'_> {
                 .lower(self.stages_left, level, t, fast, w.open, w.close)
         };
         if key > self.limit {
+            *self.cut = true;
             return;
         }
         let bucket = ((t * self.per_bucket) as usize).min(self.buckets - 1);
@@ -196,6 +205,22 @@ impl Planner {
     /// The cheapest plan from `d0` metres before the line at speed `v0` that arrives inside
     /// one of `windows` (earliest reachable first), or None when none is reachable.
     pub fn plan(&mut self, d0: f64, v0: f64, windows: &[Window]) -> Option<Plan> {
+        self.plan_among(d0, v0, windows, None)
+    }
+
+    /// [`Planner::plan`] behind known leaders: no node closer to a leader's rear than the
+    /// ego IDM's gap at standstill plus its time headway at the node's speed, as the
+    /// leaders of `known` (recorded runs, [`KnownLeaders`]) were at the node's time;
+    /// `known.1` is the world time of the plan's start. Every reachable window may be
+    /// tried (a queue can hold the ego past more than one), and the simple plans are no
+    /// upper bound (they ignore the leaders).
+    pub fn plan_among(
+        &mut self,
+        d0: f64,
+        v0: f64,
+        windows: &[Window],
+        known: Option<(&KnownLeaders, f64)>,
+    ) -> Option<Plan> {
         if !(d0.is_finite() && v0.is_finite()) || d0 < MIN_PLAN_DISTANCE {
             return None;
         }
@@ -210,11 +235,21 @@ impl Planner {
         windows
             .iter()
             .filter(|w| w.close >= fastest && w.open <= slowest)
-            .take(WINDOWS_TRIED)
-            .find_map(|&w| self.search(d0, v0, w))
+            .take(if known.is_some() {
+                windows.len()
+            } else {
+                WINDOWS_TRIED
+            })
+            .find_map(|&w| self.search(d0, v0, w, known))
     }
 
-    fn search(&mut self, d0: f64, v0: f64, w: Window) -> Option<Plan> {
+    fn search(
+        &mut self,
+        d0: f64,
+        v0: f64,
+        w: Window,
+        known: Option<(&KnownLeaders, f64)>,
+    ) -> Option<Plan> {
         let n_first = ((d0 - MIN_PLAN_DISTANCE) / self.params.dx).floor() as usize;
         let buckets = (w.close / self.params.bucket) as usize + 1;
         let s = Shape {
@@ -227,17 +262,26 @@ impl Planner {
         if s.stages * s.cells > MAX_CELLS || n_first > self.ctg.stages() {
             return None;
         }
-        let upper = self.simple_plans(v0, w, &s).unwrap_or(f64::INFINITY);
+        let upper = match known {
+            None => self.simple_plans(v0, w, &s).unwrap_or(f64::INFINITY),
+            Some(_) => f64::INFINITY,
+        };
         // Widen the bound step by step from the least lower bound at the start: labels
         // above it are dropped, so the first passes are cheap, and a plan found under
         // (1 + gap) times the lower bound is within that gap of the optimum.
         let lower = self.start_bound(v0, w, &s);
         let mut found = None;
-        for gap in GAPS {
+        let finite = if known.is_some() {
+            &GAPS[..]
+        } else {
+            &GAPS[..SIGNAL_GAPS]
+        };
+        for gap in finite.iter().copied().chain([f64::INFINITY]) {
             let limit = (lower * (1.0 + gap)).min(upper);
-            self.programme(v0, w, &s, limit);
+            let cut = self.programme(v0, w, &s, limit, known);
             found = self.best_at_line(&s);
-            if found.is_some() || limit >= upper {
+            // Nothing dropped by the limit: a wider one would fill the same labels.
+            if found.is_some() || limit >= upper || !cut {
                 break;
             }
         }
@@ -261,8 +305,17 @@ impl Planner {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// The dynamic programme over all stages, dropping labels that cannot beat `upper`.
-    fn programme(&mut self, v0: f64, w: Window, s: &Shape, upper: f64) {
+    /// The dynamic programme over all stages, dropping labels that cannot beat `upper`;
+    /// true when that dropped any.
+    fn programme(
+        &mut self,
+        v0: f64,
+        w: Window,
+        s: &Shape,
+        upper: f64,
+        known: Option<(&KnownLeaders, f64)>,
+    ) -> bool {
+        let mut cut = false;
         let levels = self.speeds.len();
         // Rounding must never drop the bounding plan's own labels.
         let limit = upper + 1e-9 * upper.abs();
@@ -282,6 +335,13 @@ impl Planner {
             for (level, &v) in self.speeds.iter().enumerate() {
                 self.buf.fast[level] = min_time(d, v, a_max, v_limit);
                 self.buf.slow[level] = max_time(d, v, a_max, v_min);
+                self.buf.earliest[level] = match known {
+                    Some((leaders, now)) => {
+                        let front = self.stop_line - d;
+                        leaders.earliest(front + self.follow_s0 + self.follow_t * v) - now
+                    }
+                    None => f64::NEG_INFINITY,
+                };
             }
             let Buffers {
                 planes,
@@ -289,6 +349,7 @@ impl Planner {
                 parents,
                 fast,
                 slow,
+                earliest,
                 ..
             } = &mut self.buf;
             // The two planes alternate: the one filled at the last stage is expanded now.
@@ -301,6 +362,7 @@ impl Planner {
                 parents: &mut parents[stage * s.cells..(stage + 1) * s.cells],
                 fast,
                 slow,
+                earliest,
                 ctg: &self.ctg,
                 terminal: &self.terminal,
                 window: w,
@@ -308,6 +370,7 @@ impl Planner {
                 buckets: s.buckets,
                 per_bucket: 1.0 / self.params.bucket,
                 limit,
+                cut: &mut cut,
             };
             if stage == 0 {
                 for &(level, t, c) in &first_edges {
@@ -341,6 +404,7 @@ impl Planner {
                 *span = (s.buckets, 0);
             }
         }
+        cut
     }
 
     /// The cheapest label at the line (only labels inside the window get there, keyed by

@@ -73,8 +73,9 @@ impl FromStr for ScenarioList {
     }
 }
 
-/// The paper's order of its methods: each is compared with those before it.
-const PAPER_ORDER: [&str; 3] = ["idm", "graph", "hrl"];
+/// The paper's order of its methods, then the full-knowledge bound: each is compared with
+/// those before it.
+const PAPER_ORDER: [&str; 4] = ["idm", "graph", "hrl", "oracle"];
 
 /// The policies without repeats in the paper's order (IDM, then Graph, then HRL; any other
 /// after them in the order given), so that the base of every comparison comes first

@@ -17,7 +17,7 @@ use anyhow::{Context, Result};
 use ecodrive_core::Scenario;
 
 pub use args::{ScenarioList, Seeds};
-pub(crate) use runs::{HEADER, Job, RunRecord, Sweep, row};
+pub(crate) use runs::{HEADER, Job, RunRecord, Sweep, progress_bar, row};
 
 use crate::cmd::policies::{PolicyName, prepare_weights};
 use crate::cmd::simulate::{load_config, with_demand};

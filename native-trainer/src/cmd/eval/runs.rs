@@ -6,7 +6,7 @@ use std::collections::HashMap;
 
 use anyhow::{Context, Result};
 use ecodrive_core::agent::lockstep::run_lockstep;
-use ecodrive_core::baselines::GraphPolicy;
+use ecodrive_core::baselines::{GraphPolicy, OraclePolicy};
 use ecodrive_core::network::BatchNetworkSource;
 use ecodrive_core::policy::run_episode;
 use ecodrive_core::world::{DT, EgoCommand, Phase, RunMetrics, World};
@@ -122,7 +122,8 @@ fn episode(
 }
 
 /// Fresh policies for runs: GBTPA's planner tables (which depend on the road, the ego and
-/// the signal, not on the traffic) are built once and cloned; the `hrl` runs share the
+/// the signal, not on the traffic) are built once and cloned, for the oracle too; the
+/// `hrl` runs share the
 /// network's batched source when they run in lockstep.
 struct Drivers {
     graph: Option<GraphPolicy>,
@@ -134,7 +135,7 @@ impl Drivers {
         let uses = |p: PolicyName| jobs.iter().any(|j| j.policy == p);
         let hrl = uses(PolicyName::Hrl) && lockstep > 0;
         Ok(Self {
-            graph: uses(PolicyName::Graph)
+            graph: (uses(PolicyName::Graph) || uses(PolicyName::Oracle))
                 .then(|| GraphPolicy::new(cfg))
                 .transpose()?,
             hrl: hrl.then(|| hrl_batch_source(cfg)).transpose()?,
@@ -144,6 +145,7 @@ impl Drivers {
     fn make(&self, name: PolicyName, cfg: &WorldConfig) -> Result<Box<dyn Policy>> {
         match (name, &self.graph) {
             (PolicyName::Graph, Some(g)) => Ok(Box::new(g.clone())),
+            (PolicyName::Oracle, Some(g)) => Ok(Box::new(OraclePolicy::around(g.clone()))),
             _ => make_policy(name, cfg),
         }
     }
@@ -174,6 +176,21 @@ fn warm_up_groups(jobs: &[Job]) -> Vec<Vec<usize>> {
     groups
 }
 
+/// A progress bar over `runs` runs on stderr (hidden when stderr is not a terminal).
+pub fn progress_bar(runs: usize) -> Result<ProgressBar> {
+    let bar = ProgressBar::new(runs as u64);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} runs, {rate}, ETA {eta}",
+        )?
+        .with_key("rate", |s: &ProgressState, w: &mut dyn std::fmt::Write| {
+            let _ = write!(w, "{:.1} runs/s", s.per_sec());
+        })
+        .progress_chars("=> "),
+    );
+    Ok(bar)
+}
+
 /// `hrl` runs stepped together by default: their decisions at the same physics step go
 /// through one batched forward pass. 32 runs (about 30 s of work on one core) give batches
 /// of up to 32 observations; the convolutions take them 8 at a time.
@@ -187,16 +204,7 @@ pub const LOCKSTEP_RUNS: usize = 32;
 /// which `lockstep = 0` gives: every run alone, as `simulate` runs it). The records come
 /// back in the order of `jobs`.
 pub fn run_all(cfg: &WorldConfig, jobs: &[Job], lockstep: usize) -> Result<Vec<RunRecord>> {
-    let bar = ProgressBar::new(jobs.len() as u64);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:40}] {pos}/{len} runs, {rate}, ETA {eta}",
-        )?
-        .with_key("rate", |s: &ProgressState, w: &mut dyn std::fmt::Write| {
-            let _ = write!(w, "{:.1} runs/s", s.per_sec());
-        })
-        .progress_chars("=> "),
-    );
+    let bar = progress_bar(jobs.len())?;
     let drivers = Drivers::new(cfg, jobs, lockstep)?;
     let groups = warm_up_groups(jobs);
     // Chunks of warm-ups whose `hrl` runs go together: at most `lockstep`, and at least one

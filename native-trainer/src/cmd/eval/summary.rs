@@ -187,6 +187,7 @@ pub fn label(policy: &str) -> String {
         "idm" => "IDM".into(),
         "graph" => "Graph".into(),
         "hrl" => "HRL".into(),
+        "oracle" => "Oracle".into(),
         other => other.into(),
     }
 }
