@@ -31,6 +31,9 @@ enum Command {
     Energy(cmd::energy::Args),
     /// The paper's experiment: every (scenario, policy, seed), then tables and plots.
     Eval(cmd::eval::Args),
+    /// The energy-time front: IDM, GBTPA and the oracle at several time prices, trained
+    /// networks; one PNG and a table.
+    Front(cmd::front::Args),
     /// Train the hybrid agent's network (Dueling DQN, prioritized replay) on the camera.
     Train(cmd::train::Args),
     /// Write a run's trained network as policy.safetensors + manifest.json.
@@ -45,6 +48,7 @@ fn run() -> anyhow::Result<()> {
         Command::Camera(args) => cmd::camera::run(args),
         Command::Energy(args) => cmd::energy::run(args),
         Command::Eval(args) => cmd::eval::run(args),
+        Command::Front(args) => cmd::front::run(args),
         Command::Train(args) => cmd::train::run(args),
         Command::Export(args) => cmd::export::run(args),
         Command::Bench(args) => cmd::bench::run(args),

@@ -5,6 +5,7 @@ pub mod camera;
 pub mod energy;
 pub mod eval;
 pub mod export;
+pub mod front;
 pub mod policies;
 pub mod simulate;
 pub mod train;

@@ -1,5 +1,5 @@
 //! PNG plots drawn with plotters into memory and written atomically: the evaluation's
-//! heat maps and time-speed / time-distance diagrams.
+//! heat maps and time-speed / time-distance diagrams, and the energy-time front.
 //!
 //! Text uses a subset of DejaVu Sans embedded in the binary (`assets/`), registered with
 //! plotters' ab_glyph font table, so a plot looks the same on any machine: no fontconfig,
@@ -7,6 +7,7 @@
 
 mod curves;
 mod diagram;
+mod front;
 mod heatmap;
 
 use std::path::Path;
@@ -18,6 +19,7 @@ use plotters::prelude::*;
 
 pub use curves::{Curve, curves};
 pub use diagram::{PhaseSpan, Road, Trace, diagram};
+pub use front::{FrontMark, FrontSeries, front};
 pub use heatmap::{Heatmap, heatmap};
 
 /// The family name every text style here asks for.

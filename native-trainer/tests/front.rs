@@ -1,0 +1,126 @@
+//! `ecodrive front` end to end: its rows are `ecodrive eval`'s runs, bad arguments are
+//! explained, and the picture is a whole PNG.
+
+mod common;
+
+use std::path::Path;
+
+use common::{assert_ok, ecodrive};
+
+fn temp(name: &str) -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("ecodrive-front-{name}-{}", std::process::id()))
+}
+
+/// (energy_kj, travel_time_s) of the rows of a CSV whose first column is `key`, as text.
+fn columns(text: &str, key: usize, energy: usize, time: usize) -> Vec<(String, String, String)> {
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (
+                f[key].to_string(),
+                f[energy].to_string(),
+                f[time].to_string(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn a_tiny_front_matches_evals_runs_and_writes_a_whole_png() {
+    let (front_dir, eval_dir) = (temp("tiny"), temp("tiny-eval"));
+    let out = front_dir.to_str().unwrap();
+    let run = ecodrive(
+        "front",
+        &[
+            "--scenarios",
+            "C30S20",
+            "--seeds",
+            "1",
+            "--graph-prices",
+            "4000",
+            "--oracle-prices",
+            "4000",
+            "--out",
+            out,
+        ],
+    );
+    assert_ok(&run);
+    let run = ecodrive(
+        "eval",
+        &[
+            "--policies",
+            "idm,graph,oracle",
+            "--scenarios",
+            "C30S20",
+            "--seeds",
+            "1",
+            "--diagrams",
+            "C30S20",
+            "--out",
+            eval_dir.to_str().unwrap(),
+        ],
+    );
+    assert_ok(&run);
+    let front = std::fs::read_to_string(front_dir.join("front.csv")).unwrap();
+    let eval = std::fs::read_to_string(eval_dir.join("runs.csv")).unwrap();
+    // front.csv: family, ..., energy_kj (7), travel_time_s (8); runs.csv: policy, ...,
+    // energy_kj (5), travel_time_s (7). One run per point: the means are the runs.
+    let f = columns(&front, 0, 7, 8);
+    let e = columns(&eval, 0, 5, 7);
+    let names = [("IDM", "idm"), ("Graph", "graph"), ("Oracle", "oracle")];
+    assert_eq!(f.len(), 3, "{front}");
+    for ((family, policy), (row_f, row_e)) in names.iter().zip(f.iter().zip(&e)) {
+        assert_eq!((row_f.0.as_str(), row_e.0.as_str()), (*family, *policy));
+        assert_eq!(row_f.1, row_e.1, "{family} energy");
+        // runs.csv has three decimals of time, front.csv three too.
+        assert_eq!(row_f.2, row_e.2, "{family} time");
+    }
+    // The oracle's own point reaches all of its saving.
+    assert!(
+        front.lines().nth(3).unwrap().ends_with(",1.0000"),
+        "{front}"
+    );
+    let png = std::fs::read(front_dir.join("front.png")).unwrap();
+    let mut reader = png::Decoder::new(std::io::Cursor::new(png))
+        .read_info()
+        .unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    reader.next_frame(&mut buf).unwrap();
+    // Written through a temporary file and a rename: nothing of it is left behind.
+    let left: Vec<_> = std::fs::read_dir(&front_dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+    for d in [&front_dir, &eval_dir] {
+        std::fs::remove_dir_all(d).ok();
+    }
+}
+
+#[test]
+fn bad_front_arguments_are_explained() {
+    let out = temp("bad");
+    let out = out.to_str().unwrap();
+    let tiny = ["--scenarios", "C30S20", "--seeds", "1"];
+    let shipped = format!("a:{}/../www/policy", env!("CARGO_MANIFEST_DIR"));
+    let shipped = shipped.as_str();
+    for (args, why) in [
+        (vec!["--graph-prices", ""], "is empty"),
+        (vec!["--oracle-prices", "inf"], "finite"),
+        (vec!["--graph-prices", "0,NaN"], "finite"),
+        (vec!["--hrl", "a:/no/such/folder"], "no such"),
+        (vec!["--hrl", shipped, "--hrl", shipped], "twice"),
+        (vec!["--hrl", "www/policy"], "LABEL:FOLDER"),
+    ] {
+        let mut all: Vec<&str> = tiny.to_vec();
+        all.extend(&args);
+        all.extend(["--out", out]);
+        let run = ecodrive("front", &all);
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert!(!run.status.success(), "{args:?} succeeded");
+        assert!(err.contains(why), "{args:?}: {err}");
+    }
+    assert!(!Path::new(out).join("front.png").exists());
+}
