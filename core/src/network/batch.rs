@@ -12,25 +12,21 @@
 //!   lockstep test check it;
 //! - every elementwise step (bias, ReLU, the LSTM's gates, the dueling mean per row).
 //!
-//! So the convolutions and the elementwise steps run on the whole batch, and every matmul
-//! of a single row (the LSTM's two per step, the dense streams') runs one row at a time,
-//! layer by layer so that a layer's weights stay in cache across the rows.
+//! So the elementwise steps run on the whole batch, the convolutions one image at a time
+//! with the batch-1 pass's own `gemm` calls into reused buffers ([`ConvStack`]), and every
+//! matmul of a single row (the LSTM's two per step, the dense streams') runs one row at a
+//! time, layer by layer so that a layer's weights stay in cache across the rows.
 
 use candle_core::{DType, IndexOp, Tensor};
 use candle_nn::VarBuilder;
 
-use super::config::{CONV_GEOMETRY, IMAGE_CHANNELS, IMAGE_SIDE, NetConfig};
-use super::conv::Conv;
+use super::config::{CONV_GEOMETRY, IMAGE_CHANNELS, NetConfig};
 use super::model::dueling;
+use super::unrolled::{ConvStack, times_transposed};
 use crate::agent::action::ACTION_COUNT;
 use crate::agent::obs::{Obs, STACK};
 use crate::ego::sensors::OBS_LEN;
 use crate::error::{Error, Result};
-
-/// Images per im2col product: measured on this 2-core machine, 8 (9 MB of unrolled patches)
-/// cost 410 us per observation, 1 at a time 740 us (candle's per-call overhead) and 32 in
-/// one product (35 MB) ran 2.6 times slower per image than 8.
-const CONV_CHUNK: usize = 8;
 
 /// A dense stream as in the model: hidden ReLU layers and a linear head.
 #[derive(Debug, Clone)]
@@ -53,7 +49,8 @@ struct Lstm {
 /// batched forward pass.
 #[derive(Debug, Clone)]
 pub struct BatchNet {
-    convs: Vec<Conv>,
+    /// The camera stream (None: the vector-only variant).
+    convs: Option<ConvStack>,
     lstm: Lstm,
     value: Stream,
     advantage: Stream,
@@ -95,33 +92,7 @@ impl Matrix {
         let x: Vec<f32> = x.flatten_all()?.to_vec1()?;
         let mut y = vec![0f32; b * self.out];
         for (src, dst) in x.chunks_exact(inp).zip(y.chunks_exact_mut(self.out)) {
-            // SAFETY: `src` holds `inp` values, `dst` `out`, `w` `out * inp`, and the
-            // strides below stay inside them; nothing else aliases `dst`.
-            unsafe {
-                gemm::gemm(
-                    1,
-                    self.out,
-                    inp,
-                    dst.as_mut_ptr(),
-                    1,
-                    self.out as isize,
-                    false,
-                    src.as_ptr(),
-                    1,
-                    inp as isize,
-                    self.w.as_ptr(),
-                    inp as isize,
-                    1,
-                    0.0,
-                    1.0,
-                    false,
-                    false,
-                    false,
-                    // A single row takes gemm's dot-product kernels, which never thread,
-                    // whatever candle asks for.
-                    gemm::Parallelism::None,
-                );
-            }
+            times_transposed(src, 1, &self.w, self.out, dst)?;
         }
         Tensor::from_vec(y, (b, self.out), &candle_core::Device::Cpu)
     }
@@ -209,25 +180,33 @@ impl Lstm {
     }
 }
 
-/// Camera bytes as the network reads them, [0, 1].
-fn unit_table() -> [f32; 256] {
-    std::array::from_fn(|p| super::agent::pixel_to_unit(p as u8))
-}
-
 impl BatchNet {
     /// Reads the parameters of a network of shape `cfg` (the names [`super::QNetwork::new`]
     /// reads).
     pub fn new(cfg: &NetConfig, vb: VarBuilder) -> Result<Self> {
-        let mut convs = Vec::new();
-        if let Some(channels) = cfg.conv {
-            let mut in_c = IMAGE_CHANNELS;
-            for (k, (&out_c, &(kernel, stride))) in channels.iter().zip(&CONV_GEOMETRY).enumerate()
-            {
-                let vb = vb.pp(format!("conv{k}"));
-                convs.push(Conv::new(vb, in_c, out_c, kernel, stride).map_err(forward_error)?);
-                in_c = out_c;
+        let convs = match cfg.conv {
+            Some(channels) => {
+                // The tensors `conv::Conv::new` reads.
+                let mut layers = Vec::new();
+                let mut in_c = IMAGE_CHANNELS;
+                for (k, (&out_c, &(kernel, stride))) in
+                    channels.iter().zip(&CONV_GEOMETRY).enumerate()
+                {
+                    let vb = vb.pp(format!("conv{k}"));
+                    let weight = vb.get((out_c, in_c, kernel, kernel), "weight");
+                    let bias = vb.get(out_c, "bias");
+                    layers.push((
+                        weight.map_err(forward_error)?,
+                        bias.map_err(forward_error)?,
+                        stride,
+                    ));
+                    in_c = out_c;
+                }
+                let layers: Vec<_> = layers.iter().map(|(w, b, s)| (w, b, *s)).collect();
+                Some(ConvStack::new(&layers).map_err(forward_error)?)
             }
-        }
+            None => None,
+        };
         let features = cfg.features();
         Ok(Self {
             convs,
@@ -238,45 +217,25 @@ impl BatchNet {
     }
 
     pub fn uses_camera(&self) -> bool {
-        !self.convs.is_empty()
+        self.convs.is_some()
     }
 
-    /// The camera features `[B, F]` of the observations' stacks, [`CONV_CHUNK`] images per
-    /// product; the stacks go straight into NHWC order (the layout the model's permute
-    /// gives), as the same f32 values.
-    fn image_features(&self, obs: &[&Obs]) -> candle_core::Result<Tensor> {
-        let unit = unit_table();
-        let plane = IMAGE_SIDE * IMAGE_SIDE;
-        let mut parts = Vec::with_capacity(obs.len().div_ceil(CONV_CHUNK));
-        for chunk in obs.chunks(CONV_CHUNK) {
-            let mut nhwc = vec![0f32; chunk.len() * plane * IMAGE_CHANNELS];
-            for (o, dst) in chunk
-                .iter()
-                .zip(nhwc.chunks_exact_mut(plane * IMAGE_CHANNELS))
-            {
-                let image = o.image.as_deref().ok_or_else(|| {
-                    candle_core::Error::Msg(
-                        "the network reads the camera but an observation has no image".into(),
-                    )
-                })?;
-                // Pixel by pixel, its 12 channels from the 12 planes: contiguous writes.
-                for (px, out) in dst.chunks_exact_mut(IMAGE_CHANNELS).enumerate() {
-                    for (c, v) in out.iter_mut().enumerate() {
-                        *v = unit[usize::from(image[c * plane + px])];
-                    }
-                }
-            }
-            let shape = (chunk.len(), IMAGE_SIDE, IMAGE_SIDE, IMAGE_CHANNELS);
-            let mut x = Tensor::from_vec(nhwc, shape, &candle_core::Device::Cpu)?;
-            for conv in &self.convs {
-                x = conv.forward_nhwc(&x)?.relu()?;
-            }
-            parts.push(x.flatten_from(1)?);
+    /// The camera features `[B, F]` of the observations' stacks, one image at a time.
+    fn image_features(convs: &mut ConvStack, obs: &[&Obs]) -> candle_core::Result<Tensor> {
+        let len = convs.features_len();
+        let mut features = vec![0f32; obs.len() * len];
+        for (o, dst) in obs.iter().zip(features.chunks_exact_mut(len)) {
+            let image = o.image.as_deref().ok_or_else(|| {
+                candle_core::Error::Msg(
+                    "the network reads the camera but an observation has no image".into(),
+                )
+            })?;
+            convs.features(image, dst)?;
         }
-        Tensor::cat(&parts, 0)
+        Tensor::from_vec(features, (obs.len(), len), &candle_core::Device::Cpu)
     }
 
-    fn forward(&self, obs: &[&Obs]) -> candle_core::Result<Tensor> {
+    fn forward(&mut self, obs: &[&Obs]) -> candle_core::Result<Tensor> {
         let vectors: Vec<f32> = obs.iter().flat_map(|o| o.vector_flat()).collect();
         let vectors = Tensor::from_vec(
             vectors,
@@ -284,8 +243,8 @@ impl BatchNet {
             &candle_core::Device::Cpu,
         )?;
         let mut features = self.lstm.last_h(&vectors)?;
-        if self.uses_camera() {
-            features = Tensor::cat(&[&self.image_features(obs)?, &features], 1)?;
+        if let Some(convs) = &mut self.convs {
+            features = Tensor::cat(&[&Self::image_features(convs, obs)?, &features], 1)?;
         }
         dueling(
             &self.value.forward(&features)?,
@@ -294,7 +253,8 @@ impl BatchNet {
     }
 
     /// Q-values of each observation, row i bit for bit `QNetwork::q_values(obs[i])`.
-    pub fn q_values(&self, obs: &[&Obs]) -> Result<Vec<[f32; ACTION_COUNT]>> {
+    /// Mutable for the convolutions' buffers, which live as long as the network.
+    pub fn q_values(&mut self, obs: &[&Obs]) -> Result<Vec<[f32; ACTION_COUNT]>> {
         if obs.is_empty() {
             return Ok(Vec::new());
         }
@@ -342,7 +302,7 @@ mod tests {
         for (preset, seed) in [(Preset::Cpu, 5), (Preset::Smoke, 6), (Preset::Vector, 7)] {
             let cfg = preset.net();
             let (net, map) = QNetwork::init(&cfg, seed, &dev).unwrap();
-            let batch =
+            let mut batch =
                 BatchNet::new(&cfg, VarBuilder::from_varmap(&map, DType::F32, &dev)).unwrap();
             assert_eq!(batch.uses_camera(), net.uses_camera());
             let obs = observations(40, net.uses_camera(), seed);
@@ -370,7 +330,8 @@ mod tests {
         let dev = Device::Cpu;
         let cfg = Preset::Smoke.net();
         let (_, map) = QNetwork::init(&cfg, 1, &dev).unwrap();
-        let batch = BatchNet::new(&cfg, VarBuilder::from_varmap(&map, DType::F32, &dev)).unwrap();
+        let mut batch =
+            BatchNet::new(&cfg, VarBuilder::from_varmap(&map, DType::F32, &dev)).unwrap();
         assert!(batch.q_values(&[]).unwrap().is_empty());
         let obs = observations(2, false, 1);
         let err = batch.q_values(&[&obs[0], &obs[1]]).unwrap_err();

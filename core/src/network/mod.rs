@@ -8,6 +8,7 @@ pub mod batch;
 pub mod config;
 pub mod conv;
 pub mod model;
+mod unrolled;
 pub mod weights;
 
 pub use agent::{BatchNetworkSource, NetworkSource};
