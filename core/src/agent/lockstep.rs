@@ -21,14 +21,24 @@ use crate::error::{Error, Result};
 use crate::policy::ego_drives;
 use crate::world::{EgoCommand, World};
 
-/// One run: its world and its agent without a source.
-struct Run {
+/// One run: its world, its agent without a source, and the caller's name for it.
+struct Run<T> {
+    tag: T,
     world: World,
     pilot: Pilot,
     over: bool,
 }
 
-impl Run {
+impl<T> Run<T> {
+    fn new(tag: T, world: World, observer: &Observer) -> Self {
+        Self {
+            tag,
+            over: finished(&world),
+            world,
+            pilot: Pilot::new(observer.clone()),
+        }
+    }
+
     /// The start of a physics step (as `step_with` and `HybridAgent::act`): the command
     /// when no decision is due, or the perception to command from once the action is in.
     fn begin(&mut self) -> Result<std::result::Result<EgoCommand, Perception>> {
@@ -62,58 +72,97 @@ pub fn run_lockstep<S: BatchSource>(
     worlds: Vec<World>,
     mut ended: impl FnMut(usize),
 ) -> Result<Vec<World>> {
+    let width = worlds.len();
+    let mut out: Vec<Option<World>> = vec![None; width];
+    let mut given = worlds.into_iter().enumerate();
+    run_lockstep_fed(
+        source,
+        width,
+        || Ok(given.next()),
+        |i, world| {
+            ended(i);
+            out[i] = Some(world);
+            Ok(())
+        },
+    )?;
+    out.into_iter()
+        .map(|w| w.ok_or_else(|| Error::Env("a lockstep run did not end".into())))
+        .collect()
+}
+
+/// Runs episodes as [`run_lockstep`] does, up to `width` of them at a time, taking the
+/// next world from `next` (None: there are no more) whenever fewer are going, and handing
+/// each run to `ended` with its tag as it ends. A run's result does not depend on the runs
+/// beside it, so a long sweep keeps its batches full (and every thread that runs one of
+/// these busy) until the last worlds are handed in. The first error of `next`, `ended`, a
+/// run or the source ends them all.
+pub fn run_lockstep_fed<S: BatchSource, T, E: From<Error>>(
+    source: &mut S,
+    width: usize,
+    mut next: impl FnMut() -> std::result::Result<Option<(T, World)>, E>,
+    mut ended: impl FnMut(T, World) -> std::result::Result<(), E>,
+) -> std::result::Result<(), E> {
     let observer = Observer::new(source.trained_scaling(), source.uses_camera());
-    let mut runs: Vec<Run> = worlds
-        .into_iter()
-        .map(|world| Run {
-            over: finished(&world),
-            world,
-            pilot: Pilot::new(observer.clone()),
-        })
-        .collect();
-    for (i, _) in runs.iter().enumerate().filter(|(_, r)| r.over) {
-        ended(i);
-    }
+    let width = width.max(1);
+    let mut runs: Vec<Run<T>> = Vec::with_capacity(width);
+    let mut more = true;
     let mut deciding: Vec<(usize, Perception)> = Vec::new();
-    while runs.iter().any(|r| !r.over) {
-        deciding.clear();
-        for (i, run) in runs.iter_mut().enumerate().filter(|(_, r)| !r.over) {
-            match run.begin()? {
-                Ok(cmd) => {
-                    run.step(&cmd);
+    loop {
+        while more && runs.len() < width {
+            match next()? {
+                Some((tag, world)) => {
+                    let run = Run::new(tag, world, &observer);
                     if run.over {
-                        ended(i);
+                        ended(run.tag, run.world)?;
+                    } else {
+                        runs.push(run);
                     }
                 }
+                None => more = false,
+            }
+        }
+        if runs.is_empty() {
+            return Ok(());
+        }
+        deciding.clear();
+        for (i, run) in runs.iter_mut().enumerate() {
+            match run.begin()? {
+                Ok(cmd) => run.step(&cmd),
                 Err(p) => deciding.push((i, p)),
             }
         }
-        if deciding.is_empty() {
-            continue;
+        if !deciding.is_empty() {
+            let obs = deciding
+                .iter()
+                .map(|(i, _)| runs[*i].pilot.obs())
+                .collect::<Result<Vec<&Obs>>>()?;
+            let actions = source.pick_all(&obs)?;
+            if actions.len() != deciding.len() {
+                return Err(Error::Env(format!(
+                    "the batch source answered {} of {} decisions",
+                    actions.len(),
+                    deciding.len()
+                ))
+                .into());
+            }
+            for ((i, p), action) in deciding.drain(..).zip(actions) {
+                let run = &mut runs[i];
+                run.pilot.decide(action);
+                let cmd = run.pilot.command(&run.world, &p).cmd;
+                run.step(&cmd);
+            }
         }
-        let obs = deciding
-            .iter()
-            .map(|(i, _)| runs[*i].pilot.obs())
-            .collect::<Result<Vec<&Obs>>>()?;
-        let actions = source.pick_all(&obs)?;
-        if actions.len() != deciding.len() {
-            return Err(Error::Env(format!(
-                "the batch source answered {} of {} decisions",
-                actions.len(),
-                deciding.len()
-            )));
-        }
-        for ((i, p), action) in deciding.drain(..).zip(actions) {
-            let run = &mut runs[i];
-            run.pilot.decide(action);
-            let cmd = run.pilot.command(&run.world, &p).cmd;
-            run.step(&cmd);
-            if run.over {
-                ended(i);
+        // The runs that ended this round leave; the order of the others does not matter.
+        let mut i = 0;
+        while i < runs.len() {
+            if runs[i].over {
+                let run = runs.swap_remove(i);
+                ended(run.tag, run.world)?;
+            } else {
+                i += 1;
             }
         }
     }
-    Ok(runs.into_iter().map(|r| r.world).collect())
 }
 
 #[cfg(test)]
@@ -203,11 +252,37 @@ mod tests {
             largest: 0,
         };
         let mut order = Vec::new();
-        let ended = run_lockstep(&mut source, worlds, |i| order.push(i)).expect("lockstep");
+        let ended = run_lockstep(&mut source, worlds.clone(), |i| order.push(i)).expect("lockstep");
         let together: Vec<_> = ended.iter().map(fingerprint).collect();
         assert_eq!(together, alone);
         order.sort_unstable();
         assert_eq!(order, [0, 1, 2, 3], "each run ends once");
         assert!(source.largest >= 2, "decisions were batched");
+
+        // Fed two at a time: the third world joins when the first run ends, mid-way
+        // through the other's episode, and every run still ends as it does alone.
+        let mut source = Hashed {
+            calls: 0,
+            largest: 0,
+        };
+        let mut given = worlds.into_iter().enumerate();
+        let mut fed = vec![None; alone.len()];
+        run_lockstep_fed(
+            &mut source,
+            2,
+            || Ok::<_, Error>(given.next()),
+            |i, world| {
+                assert!(fed[i].is_none(), "run {i} ends once");
+                fed[i] = Some(fingerprint(&world));
+                Ok(())
+            },
+        )
+        .expect("fed lockstep");
+        let fed: Vec<_> = fed
+            .into_iter()
+            .map(|f| f.expect("every run ended"))
+            .collect();
+        assert_eq!(fed, alone);
+        assert!(source.largest <= 2, "at most two runs at a time");
     }
 }

@@ -3,9 +3,10 @@
 
 use std::borrow::Cow;
 use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use anyhow::{Context, Result};
-use ecodrive_core::agent::lockstep::run_lockstep;
+use ecodrive_core::agent::lockstep::run_lockstep_fed;
 use ecodrive_core::baselines::GraphPolicy;
 use ecodrive_core::network::BatchNetworkSource;
 use ecodrive_core::policy::run_episode;
@@ -175,17 +176,16 @@ fn warm_up_groups(jobs: &[Job]) -> Vec<Vec<usize>> {
 }
 
 /// `hrl` runs stepped together by default: their decisions at the same physics step go
-/// through one batched forward pass. 32 runs (about 30 s of work on one core) give batches
-/// of up to 32 observations; the convolutions take them 8 at a time.
+/// through one batched forward pass. 32 runs give batches of up to 32 observations.
 pub const LOCKSTEP_RUNS: usize = 32;
 
 /// Runs every job on all cores, with a progress bar on stderr (hidden when stderr is not a
 /// terminal). Jobs that differ only in the policy share one warm-up: the world is simulated
 /// to the ego's entry once and cloned for each policy (before the entry no policy acts, so
-/// each run is bit for bit the one a fresh world gives). The `hrl` runs of up to `lockstep`
-/// warm-ups go in lockstep ([`run_lockstep`]; each run's result is the one it has alone,
-/// which `lockstep = 0` gives: every run alone, as `simulate` runs it). The records come
-/// back in the order of `jobs`.
+/// each run is bit for bit the one a fresh world gives). The `hrl` runs go in lockstep, up
+/// to `lockstep` at a time per thread ([`run_lockstep_fed`]; each run's result is the one
+/// it has alone, which `lockstep = 0` gives: every run alone, as `simulate` runs it). The
+/// records come back in the order of `jobs`.
 pub fn run_all(cfg: &WorldConfig, jobs: &[Job], lockstep: usize) -> Result<Vec<RunRecord>> {
     let bar = ProgressBar::new(jobs.len() as u64);
     bar.set_style(
@@ -199,72 +199,124 @@ pub fn run_all(cfg: &WorldConfig, jobs: &[Job], lockstep: usize) -> Result<Vec<R
     );
     let drivers = Drivers::new(cfg, jobs, lockstep)?;
     let groups = warm_up_groups(jobs);
-    // Chunks of warm-ups whose `hrl` runs go together: at most `lockstep`, and at least one
-    // chunk per thread so that a small evaluation still uses every core. Without `hrl`
-    // runs in lockstep, one warm-up each (rayon balances them best).
-    let chunk = match drivers.hrl {
-        Some(_) => lockstep.min(groups.len().div_ceil(rayon::current_num_threads())),
-        None => 1,
-    }
-    .max(1);
-    let done = groups
-        .par_chunks(chunk)
-        .map(|groups| {
-            let mut records = Vec::new();
-            let mut together: Vec<(usize, World)> = Vec::new();
-            for group in groups {
-                let first = &jobs[group[0]];
-                let cfg = job_config(cfg, first);
-                let mut world =
-                    World::new(&cfg, Some(first.scenario.entry()), &mut seeded(first.seed))?;
-                let entry = world.ego_entry_step().unwrap_or(0);
-                while world.step_count() < entry {
-                    world.step(&EgoCommand::default());
-                }
-                for &i in group {
-                    let job = &jobs[i];
-                    if job.policy == PolicyName::Hrl && drivers.hrl.is_some() {
-                        together.push((i, world.clone()));
-                        continue;
-                    }
-                    let policy = drivers.make(job.policy, &cfg)?;
-                    let (record, _) = finish(world.clone(), job, policy, |_| {})?;
-                    bar.inc(1);
-                    records.push((i, record));
-                }
-            }
-            if let Some(source) = &drivers.hrl {
-                records.extend(in_lockstep(source.clone(), jobs, together, &bar)?);
-            }
-            Ok(records)
-        })
-        .collect::<Result<Vec<_>>>();
+    let done = match &drivers.hrl {
+        Some(source) => {
+            // At most `lockstep` runs per thread, and no more than an even share of the
+            // `hrl` runs, so that a small evaluation still uses every core.
+            let hrl = jobs.iter().filter(|j| j.policy == PolicyName::Hrl).count();
+            let width = lockstep.min(hrl.div_ceil(rayon::current_num_threads()));
+            let queue = Queue {
+                cfg,
+                jobs,
+                groups: &groups,
+                drivers: &drivers,
+                bar: &bar,
+                next: AtomicUsize::new(0),
+                failed: AtomicBool::new(false),
+            };
+            rayon::broadcast(|_| queue.work(source.clone(), width))
+        }
+        None => groups
+            .par_iter()
+            .map(|group| {
+                let (cfg, world) = warm_up(cfg, &jobs[group[0]])?;
+                group
+                    .iter()
+                    .map(|&i| {
+                        let policy = drivers.make(jobs[i].policy, &cfg)?;
+                        let (record, _) = finish(world.clone(), &jobs[i], policy, |_| {})?;
+                        bar.inc(1);
+                        Ok((i, record))
+                    })
+                    .collect()
+            })
+            .collect(),
+    };
     bar.finish();
+    let done = done.into_iter().collect::<Result<Vec<Vec<_>>>>();
     let mut records: Vec<(usize, RunRecord)> = done?.into_iter().flatten().collect();
     records.sort_by_key(|(i, _)| *i);
     Ok(records.into_iter().map(|(_, r)| r).collect())
 }
 
-/// The `hrl` jobs `runs` (job index, world at the entry) in lockstep on this thread.
-fn in_lockstep(
-    mut source: BatchNetworkSource,
-    jobs: &[Job],
-    runs: Vec<(usize, World)>,
-    bar: &ProgressBar,
-) -> Result<Vec<(usize, RunRecord)>> {
-    if runs.is_empty() {
-        return Ok(Vec::new());
+/// A job's configuration and its world at the ego's entry.
+fn warm_up(cfg: &WorldConfig, job: &Job) -> Result<(WorldConfig, World)> {
+    let cfg = job_config(cfg, job);
+    let mut world = World::new(&cfg, Some(job.scenario.entry()), &mut seeded(job.seed))?;
+    let entry = world.ego_entry_step().unwrap_or(0);
+    while world.step_count() < entry {
+        world.step(&EgoCommand::default());
     }
-    let (index, worlds): (Vec<usize>, Vec<World>) = runs.into_iter().unzip();
-    let names = |i: usize| format!("{} seed {}", jobs[index[i]].scenario, jobs[index[i]].seed);
-    let all = (0..index.len()).map(names).collect::<Vec<_>>().join(", ");
-    let ended = run_lockstep(&mut source, worlds, |_| bar.inc(1))
-        .with_context(|| format!("hrl in lockstep ({all})"))?;
-    index
-        .iter()
-        .zip(&ended)
-        .map(|(&i, world)| Ok((i, record(&jobs[i], "hrl", world)?)))
-        .collect()
+    Ok((cfg.into_owned(), world))
+}
+
+/// The warm-up groups shared by the threads: each takes the next group when its lockstep
+/// has room, runs the group's other policies there and then, and feeds its `hrl` runs in.
+struct Queue<'a> {
+    cfg: &'a WorldConfig,
+    jobs: &'a [Job],
+    groups: &'a [Vec<usize>],
+    drivers: &'a Drivers,
+    bar: &'a ProgressBar,
+    next: AtomicUsize,
+    /// A thread failed: the others stop taking groups.
+    failed: AtomicBool,
+}
+
+impl Queue<'_> {
+    /// One thread's share: `hrl` runs in lockstep, `width` at a time, until the groups
+    /// run out; the records of every run it made.
+    fn work(
+        &self,
+        mut source: BatchNetworkSource,
+        width: usize,
+    ) -> Result<Vec<(usize, RunRecord)>> {
+        let mut alone = Vec::new();
+        let mut together = Vec::new();
+        let mut pending: Vec<(usize, World)> = Vec::new();
+        let jobs = self.jobs;
+        let result = run_lockstep_fed(
+            &mut source,
+            width,
+            || -> Result<Option<(usize, World)>> {
+                while pending.is_empty() {
+                    if self.failed.load(Ordering::Relaxed) {
+                        return Ok(None);
+                    }
+                    let g = self.next.fetch_add(1, Ordering::Relaxed);
+                    let Some(group) = self.groups.get(g) else {
+                        return Ok(None);
+                    };
+                    let (cfg, world) = warm_up(self.cfg, &jobs[group[0]])?;
+                    // Runs in the order of the group, the last one taken first.
+                    for &i in group.iter().rev() {
+                        let job = &jobs[i];
+                        if job.policy == PolicyName::Hrl {
+                            pending.push((i, world.clone()));
+                            continue;
+                        }
+                        let policy = self.drivers.make(job.policy, &cfg)?;
+                        let (record, _) = finish(world.clone(), job, policy, |_| {})?;
+                        self.bar.inc(1);
+                        alone.push((i, record));
+                    }
+                }
+                Ok(pending.pop())
+            },
+            |i, world| {
+                self.bar.inc(1);
+                together.push((i, record(&jobs[i], "hrl", &world)?));
+                Ok(())
+            },
+        )
+        .context("hrl in lockstep");
+        if result.is_err() {
+            self.failed.store(true, Ordering::Relaxed);
+        }
+        result?;
+        alone.extend(together);
+        Ok(alone)
+    }
 }
 
 /// The header of `runs.csv`.
