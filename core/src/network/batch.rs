@@ -294,8 +294,8 @@ mod tests {
     }
 
     /// Every row of every batch size equals the observation's forward pass alone, bit for
-    /// bit, for the shipped policy's shape (`cpu`) and the others; batches straddle the
-    /// convolution's chunks.
+    /// bit, for the shipped policy's shape (`cpu`) and the others; one network answers all
+    /// the batches in turn, so its convolutions' buffers are reused across them.
     #[test]
     fn each_row_of_a_batch_is_bit_for_bit_the_observation_alone() {
         let dev = Device::Cpu;
