@@ -83,12 +83,16 @@ pub fn front(path: &Path, title: &str, series: &[FrontSeries], marks: &[FrontMar
                 .draw_series(pts.iter().map(|&p| Circle::new(p, 5, colour.filled())))?
                 .label(s.name.clone())
                 .legend(move |(x, y)| Circle::new((x + 10, y), 5, colour.filled()));
+            // Labels a few pixels right of and above their markers, not on them.
             for (t, e, label) in &s.points {
-                chart.draw_series(std::iter::once(Text::new(
-                    label.clone(),
-                    (*t, *e),
-                    text(13).color(&colour).transform(FontTransform::None),
-                )))?;
+                chart.draw_series(std::iter::once(
+                    EmptyElement::at((*t, *e))
+                        + Text::new(
+                            label.clone(),
+                            (7, -16),
+                            text(13).color(&colour).transform(FontTransform::None),
+                        ),
+                ))?;
             }
         }
         let paper = RGBColor(120, 120, 120);
