@@ -189,10 +189,7 @@ impl Observer {
         if let Some(trained) = &self.trained {
             trained.check_fits(&scaling)?;
         }
-        let every = self
-            .trained_every
-            .unwrap_or(cfg.ego.decision_every as u64)
-            .max(1);
+        let every = self.trained_every.unwrap_or(cfg.ego.decision_every as u64);
         let e = (scaling, every);
         self.episode = Some(e);
         Ok(e)

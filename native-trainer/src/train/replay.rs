@@ -47,9 +47,6 @@ impl Transition {
     /// the first's state and action, the last's next state, rewards discounted by `gamma`.
     pub fn n_step(run: &[Transition], gamma: f64) -> Transition {
         let (first, last) = (&run[0], &run[run.len() - 1]);
-        if run.len() == 1 {
-            return first.clone();
-        }
         let mut reward = 0.0;
         for t in run.iter().rev() {
             reward = f64::from(t.reward) + gamma * reward;

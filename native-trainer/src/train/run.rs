@@ -244,12 +244,13 @@ impl Trainer {
             let k = self.ep.pending.len().min(n);
             let t = Transition::n_step(&self.ep.pending[..k], self.cfg.learn.gamma);
             self.ep.pending.remove(0);
-            // Frames the running episode still needs: its stack's and the pending ones'.
+            // The oldest frame the running episode still needs: the oldest pending
+            // decision's, else its current stack's.
             let keep = self
                 .ep
                 .pending
                 .first()
-                .map_or(self.ep.frames[0], |p| p.frames[0].min(self.ep.frames[0]));
+                .map_or(self.ep.frames[0], |p| p.frames[0]);
             self.replay.push(t, keep);
         }
     }
