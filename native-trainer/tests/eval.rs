@@ -8,7 +8,7 @@ use std::process::Output;
 const POLICIES: &str = "idm,graph";
 const HEADER: &str = "policy,scenario,entry_s,speed_kph,seed,energy_kj,energy_regen_kj,\
                       travel_time_s,stops,lane_changes,collisions,red_light_violations,completed,\
-                      sweep,demand_veh_h,entry_delay_s";
+                      sweep,demand_veh_h,entry_delay_s,exit_speed_kph,exit_debt_kj,exit_debt_s";
 
 fn out_dir(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("eval-{name}"));
@@ -60,7 +60,7 @@ fn small_grid_writes_runs_summary_and_plots() {
         }
     }
     for r in &rows {
-        assert_eq!(r.len(), 16, "{r:?}");
+        assert_eq!(r.len(), 19, "{r:?}");
         assert_eq!((r[13], r[14]), ("grid", ""), "{r:?}");
         for value in &r[2..12] {
             let x: f64 = value.parse().unwrap_or_else(|_| panic!("{value} in {r:?}"));
@@ -70,6 +70,16 @@ fn small_grid_writes_runs_summary_and_plots() {
         let travel: f64 = r[7].parse().unwrap();
         // 550 m at no more than 50 km/h takes at least 39.6 s.
         assert!(travel > 39.0, "{r:?}");
+        // Exit speed within the limit; a debt exactly when leaving below it.
+        let num = |i: usize| -> f64 { r[i].parse().unwrap() };
+        let (exit_kph, debt_kj, debt_s) = (num(16), num(17), num(18));
+        assert!((0.0..=50.0 + 1e-9).contains(&exit_kph), "{r:?}");
+        if exit_kph < 49.9 {
+            assert!(debt_kj > 0.0, "{r:?}");
+        } else if r[16] == "50.000" {
+            assert_eq!((debt_kj, debt_s), (0.0, 0.0), "{r:?}");
+        }
+        assert!(debt_kj >= 0.0 && debt_s >= 0.0, "{r:?}");
     }
 
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
@@ -79,6 +89,8 @@ fn small_grid_writes_runs_summary_and_plots() {
         "## Average improvement",
         "## Energy, regen accounting",
         "## Safety and driving",
+        "### Energy to the limit (kJ)",
+        "Energy to limit: Graph vs IDM",
         "| C40 | IDM |",
         "| C40S30 |",
     ] {

@@ -13,7 +13,8 @@ from .env import IntersectionEnv
 # The columns of `ecodrive eval`'s runs.csv, in its order.
 HEADER = (
     "policy,scenario,entry_s,speed_kph,seed,energy_kj,energy_regen_kj,travel_time_s,stops,"
-    "lane_changes,collisions,red_light_violations,completed,sweep,demand_veh_h,entry_delay_s"
+    "lane_changes,collisions,red_light_violations,completed,sweep,demand_veh_h,entry_delay_s,"
+    "exit_speed_kph,exit_debt_kj,exit_debt_s"
 ).split(",")
 
 # The paper's grid, C-major as `ecodrive eval --scenarios all` runs it.
@@ -83,6 +84,9 @@ def _run(env: IntersectionEnv, policy: Callable, name: str, scenario: str, seed:
         "red_light_violations": info["red_light_entries"],
         "completed": info["completed"],
         "entry_delay_s": start["entry_delay_s"],
+        "exit_speed_kph": info["exit_speed_kph"],
+        "exit_debt_kj": info["exit_debt_kj"],
+        "exit_debt_s": info["exit_debt_s"],
     }
 
 
@@ -115,6 +119,9 @@ def runs_csv(rows: Iterable[dict[str, Any]]) -> str:
                     r["sweep"],
                     "" if r["demand_veh_h"] is None else _num(r["demand_veh_h"]),
                     f"{r['entry_delay_s']:.2f}",
+                    f"{r['exit_speed_kph']:.3f}",
+                    f"{r['exit_debt_kj']:.4f}",
+                    f"{r['exit_debt_s']:.3f}",
                 ]
             )
         )

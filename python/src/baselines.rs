@@ -40,7 +40,7 @@ fn run(cfg: &WorldConfig, s: Scenario, seed: u64, mut policy: Box<dyn Policy>) -
 
 /// Runs `policies` (`idm`, `graph`) on every scenario x seed on all cores, the GIL
 /// released, and returns one dict per run in `ecodrive eval`'s order (scenario, then policy,
-/// then seed) with `runs.csv`'s columns up to `completed`, plus `entry_delay_s`.
+/// then seed) with `runs.csv`'s columns but the sweep and demand.
 #[pyfunction]
 #[pyo3(signature = (policies, scenarios, seeds, config=None, demand=None))]
 pub fn run_baselines<'py>(
@@ -112,5 +112,8 @@ fn row<'py>(py: Python<'py>, r: &Run) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("red_light_violations", m.red_light_violations)?;
     d.set_item("completed", m.completed)?;
     d.set_item("entry_delay_s", r.entry_delay_s)?;
+    d.set_item("exit_speed_kph", m.exit_speed * 3.6)?;
+    d.set_item("exit_debt_kj", m.exit_debt.energy_kj)?;
+    d.set_item("exit_debt_s", m.exit_debt.seconds)?;
     Ok(d)
 }

@@ -18,7 +18,7 @@ use crate::{py_err, py_err_at};
 /// The info columns, in the order of each row of the info buffer, with the kind Python
 /// gives them: `f` float, `i` integer, `b` bool. Reward terms are unweighted (the reward is
 /// their weighted total); the run's measures are the run so far.
-pub const INFO_KEYS: [(&str, &str); 24] = [
+pub const INFO_KEYS: [(&str, &str); 27] = [
     ("reward_velocity", "f"),
     ("reward_energy", "f"),
     ("reward_time", "f"),
@@ -33,6 +33,9 @@ pub const INFO_KEYS: [(&str, &str); 24] = [
     ("collisions", "i"),
     ("red_light_entries", "i"),
     ("completed", "b"),
+    ("exit_speed_kph", "f"),
+    ("exit_debt_kj", "f"),
+    ("exit_debt_s", "f"),
     ("speed", "f"),
     ("overridden", "b"),
     ("collided", "b"),
@@ -175,16 +178,16 @@ impl Slot {
 }
 
 /// Where the run's measures and the entry sit in an info row (see [`INFO_KEYS`]).
-const RUN: std::ops::Range<usize> = 6..14;
-const ENTRY: std::ops::Range<usize> = 21..24;
+const RUN: std::ops::Range<usize> = 6..17;
+const ENTRY: std::ops::Range<usize> = 24..27;
 
 fn flag(b: bool) -> f64 {
     f64::from(u8::from(b))
 }
 
 /// The run's measures in info order: energy (truncated, regen), travel time, stops, lane
-/// changes, collisions, red-light entries, completed.
-fn run_values(m: &RunMetrics) -> [f64; 8] {
+/// changes, collisions, red-light entries, completed, exit speed and exit debt.
+fn run_values(m: &RunMetrics) -> [f64; 11] {
     [
         m.energy_kj,
         m.energy_regen_kj,
@@ -194,6 +197,9 @@ fn run_values(m: &RunMetrics) -> [f64; 8] {
         f64::from(m.collisions),
         f64::from(m.red_light_violations),
         flag(m.completed),
+        m.exit_speed * 3.6,
+        m.exit_debt.energy_kj,
+        m.exit_debt.seconds,
     ]
 }
 

@@ -48,6 +48,8 @@ def test_a_baseline_driven_through_python_gives_ecodrive_evals_metrics(eval_csv,
                 "red_light_violations": info["red_light_entries"],
                 "completed": info["completed"], "sweep": "grid", "demand_veh_h": None,
                 "entry_delay_s": start["entry_delay_s"],
+                "exit_speed_kph": info["exit_speed_kph"],
+                "exit_debt_kj": info["exit_debt_kj"], "exit_debt_s": info["exit_debt_s"],
             }
             ours = rows_of(ecodrive.runs_csv([row]))[0]
             assert ours == expected[(baseline, scenario, str(seed))]

@@ -8,7 +8,7 @@ use std::rc::Rc;
 use ecodrive_core::baselines::{GraphPolicy, IdmPolicy};
 use ecodrive_core::camera::{self, Renderer, Scene};
 use ecodrive_core::network::{NetworkSource, Weights};
-use ecodrive_core::world::{DT, EgoStatus, Phase, RunMetrics, Side};
+use ecodrive_core::world::{DT, EgoStatus, Phase, Side};
 use ecodrive_core::{Policy, Scenario, WorldConfig};
 use serde::Serialize;
 use wasm_bindgen::prelude::*;
@@ -119,6 +119,9 @@ struct MetricsRow {
     collisions: u32,
     red_light_violations: u32,
     completed: bool,
+    /// Speed at the exit, and the energy still owed for leaving below the limit.
+    exit_speed_kph: f64,
+    exit_debt_kj: f64,
     status: &'static str,
 }
 
@@ -442,16 +445,7 @@ impl Session {
             .runs()
             .iter()
             .map(|r| {
-                let m = r.metrics().unwrap_or(RunMetrics {
-                    energy_kj: 0.0,
-                    energy_regen_kj: 0.0,
-                    travel_time_s: 0.0,
-                    stops: 0,
-                    lane_changes: 0,
-                    collisions: 0,
-                    red_light_violations: 0,
-                    completed: false,
-                });
+                let m = r.metrics().unwrap_or_default();
                 MetricsRow {
                     label: r.label.clone(),
                     policy: r.policy_name(),
@@ -463,6 +457,8 @@ impl Session {
                     collisions: m.collisions,
                     red_light_violations: m.red_light_violations,
                     completed: m.completed,
+                    exit_speed_kph: m.exit_speed * 3.6,
+                    exit_debt_kj: m.exit_debt.energy_kj,
                     status: status_name(r.status()),
                 }
             })

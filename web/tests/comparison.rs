@@ -7,7 +7,7 @@ use ecodrive_core::WorldConfig;
 use ecodrive_core::ego::sensors::ObsScaling;
 use ecodrive_core::network::weights::to_safetensors;
 use ecodrive_core::network::{Manifest, Preset, QNetwork};
-use ecodrive_core::world::RunMetrics;
+use ecodrive_core::world::{ExitDebt, RunMetrics};
 use ecodrive_web::api::{PolicyWeights, Session, SessionOptions, load_weights};
 
 #[cfg(target_arch = "wasm32")]
@@ -30,6 +30,11 @@ const GOLDEN: [(&str, RunMetrics); 2] = [
             collisions: 0,
             red_light_violations: 0,
             completed: true,
+            exit_speed: 11.30860090947438,
+            exit_debt: ExitDebt {
+                energy_kj: 57.49450733320151,
+                seconds: 0.4479375923964515,
+            },
         },
     ),
     (
@@ -43,6 +48,11 @@ const GOLDEN: [(&str, RunMetrics); 2] = [
             collisions: 0,
             red_light_violations: 0,
             completed: true,
+            exit_speed: 13.287890499929707,
+            exit_debt: ExitDebt {
+                energy_kj: 14.266708957641022,
+                seconds: 0.09918499595289454,
+            },
         },
     ),
 ];
@@ -56,6 +66,11 @@ const HRL_SEEDED: RunMetrics = RunMetrics {
     collisions: 0,
     red_light_violations: 0,
     completed: true,
+    exit_speed: 13.508456663651328,
+    exit_debt: ExitDebt {
+        energy_kj: 9.014937060087075,
+        seconds: 0.06191340091884534,
+    },
 };
 const GRAPH_ENERGY: f64 = 328.80576328711015;
 const GRAPH_REGEN: f64 = 265.32774736853395;

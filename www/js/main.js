@@ -158,6 +158,9 @@ function describePolicy(info) {
   if (info.reward.energy_unit === 'kw') {
     changed.push('energy counted as mean power in kW');
   }
+  if (info.reward.exit_debt > 0) {
+    changed.push(`${info.reward.exit_debt * 100}% of the exit debt charged (the energy to regain the limit)`);
+  }
   const reward = changed.length ? `reward: ${changed.join(', ')}` : "the paper's reward";
   const steps = info.steps.toLocaleString('en');
   return `Trained policy loaded: ${info.preset} preset, ${steps} decisions, ${reward}.`;

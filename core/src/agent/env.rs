@@ -80,6 +80,10 @@ impl EnvConfig {
                 return Err(Error::range(format!("env.weights.{name}"), w, "finite"));
             }
         }
+        let debt = self.weights.exit_debt;
+        if !(debt.is_finite() && (0.0..=1.0).contains(&debt)) {
+            return Err(Error::range("env.weights.exit_debt", debt, "[0, 1]"));
+        }
         Ok(world)
     }
 }
@@ -331,6 +335,11 @@ impl Env {
             phase: end.phase,
             remaining: end.remaining,
             energy_j: run.energy_truncated_j - run0.energy_truncated_j,
+            exit_debt_j: if run.status == EgoStatus::Exited {
+                run.exit_debt.energy_kj * 1000.0
+            } else {
+                0.0
+            },
             seconds: physics_steps as f64 * DT,
             since_entry: run.steps as f64 * DT,
             lane_change_started,

@@ -23,6 +23,11 @@ pub struct RewardWeights {
     /// mean power over the decision in kW, the reading of the paper's Algorithm 1 that adds
     /// the ECM's output E(t). At the paper's 0.08 s decisions kW = 12.5 x kJ.
     pub energy_unit: EnergyUnit,
+    /// The share of the exit debt (what leaving below the limit still owes, see
+    /// [`crate::world::ExitDebt`]) that the energy term charges at the exit, 0..=1. 0 is
+    /// the paper's reward, which stops counting at the exit and so pays a policy for
+    /// leaving slowly; 1 charges the whole debt, as if the trip went on to the limit.
+    pub exit_debt: f64,
 }
 
 /// The unit of the energy term ([`RewardWeights::energy_unit`]).
@@ -44,6 +49,7 @@ impl Default for RewardWeights {
             danger: 1.0,
             gp: 0.1,
             energy_unit: EnergyUnit::Kj,
+            exit_debt: 0.0,
         }
     }
 }
@@ -97,6 +103,8 @@ pub struct DecisionOutcome {
     pub remaining: f64,
     /// Truncated energy of the decision, J.
     pub energy_j: f64,
+    /// The run's exit debt in J when the ego left the area during the decision, else 0.
+    pub exit_debt_j: f64,
     /// The decision's length, s.
     pub seconds: f64,
     /// Seconds since the ego's entry.
@@ -156,9 +164,12 @@ pub fn r_gp(phase: Phase, v: f64, remaining: f64, d_r: f64, a: f64) -> f64 {
 pub fn lstr(o: &DecisionOutcome, w: &RewardWeights) -> RewardTerms {
     let mut t = RewardTerms {
         velocity: o.v / o.v_limit,
-        energy: match w.energy_unit {
-            EnergyUnit::Kj => -o.energy_j / 1000.0,
-            EnergyUnit::Kw => -o.energy_j / 1000.0 / o.seconds.max(DT),
+        energy: {
+            let kj = (o.energy_j + w.exit_debt * o.exit_debt_j) / 1000.0;
+            match w.energy_unit {
+                EnergyUnit::Kj => -kj,
+                EnergyUnit::Kw => -kj / o.seconds.max(DT),
+            }
         },
         time: -o.since_entry,
         lanechange: if o.lane_change_started { -0.1 } else { 0.0 },
@@ -250,6 +261,7 @@ mod tests {
             phase: Phase::Green,
             remaining: 10.0,
             energy_j: 2500.0,
+            exit_debt_j: 0.0,
             seconds: 0.08,
             since_entry: 12.0,
             lane_change_started: false,
@@ -291,6 +303,21 @@ mod tests {
         assert!((t.total - kj.total - 0.1 * (t.energy - kj.energy)).abs() < 1e-9);
         let err = "energy_unit=mw".parse::<RewardWeights>().unwrap_err();
         assert!(err.to_string().contains("energy_unit"), "{err}");
+    }
+
+    #[test]
+    fn the_exit_debt_is_charged_at_the_exit_only_when_asked_and_in_the_energy_unit() {
+        let exit = DecisionOutcome {
+            exit_debt_j: 40_000.0,
+            ..outcome()
+        };
+        // The paper's reward ignores it.
+        assert_eq!(lstr(&exit, &RewardWeights::default()).energy, -2.5);
+        let w: RewardWeights = "exit_debt=1".parse().unwrap();
+        assert_eq!(lstr(&exit, &w).energy, -42.5);
+        assert_eq!(lstr(&outcome(), &w).energy, -2.5);
+        let half: RewardWeights = "exit_debt=0.5,energy_unit=kw".parse().unwrap();
+        assert!((lstr(&exit, &half).energy - -22.5 / 0.08).abs() < 1e-9);
     }
 
     #[test]

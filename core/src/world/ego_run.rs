@@ -1,8 +1,12 @@
 //! The ego's command interface and its run record (the per-run metrics).
 
-use super::{DT, STOPPED, Side};
+use super::{DT, Idm, STOPPED, Side};
 use crate::config::WorldConfig;
 use crate::ego::energy::{EnergyParams, step_energy};
+
+/// Within this of the speed limit, m/s, a speed counts as regained: the free-road law
+/// only approaches the limit, and the energy of the last 0.01 m/s is negligible.
+const REGAINED: f64 = 0.01;
 
 /// What the ego's driver asks for in one physics step.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -44,14 +48,20 @@ pub struct EgoRun {
     pub red_light_entries: u32,
     /// Seconds from entry to the exit, interpolated within the crossing step.
     pub travel_time: Option<f64>,
+    /// Speed at the exit (interpolated like the time), or when the run ended otherwise.
+    pub end_speed: f64,
+    /// What leaving at `end_speed` still costs, set when the run ends.
+    pub exit_debt: ExitDebt,
     pub status: EgoStatus,
     energy: EnergyParams,
+    /// The ego's IDM, whose free-road law regains the limit after the exit.
+    idm: Idm,
     exit: f64,
     time_limit: f64,
 }
 
 /// The per-run metrics of the spec's Measurement section.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RunMetrics {
     pub energy_kj: f64,
     pub energy_regen_kj: f64,
@@ -62,6 +72,44 @@ pub struct RunMetrics {
     pub collisions: u32,
     pub red_light_violations: u32,
     pub completed: bool,
+    /// Speed at the exit, m/s (when the run ended, if it did not complete).
+    pub exit_speed: f64,
+    /// The energy and time still owed for leaving below the limit: add it to compare
+    /// trips at a common end state (docs/results.md, "The exit-speed blind spot").
+    pub exit_debt: ExitDebt,
+}
+
+/// What a trip that ends below the speed limit still owes: the ego goes on, on a free road
+/// under its own IDM free-road law, until it is back at the limit; the debt is that
+/// stretch's truncated energy and time minus those of cruising the same distance at the
+/// limit. Zero for an exit at the limit. (Accelerating draws no regen, so the debt is the
+/// same in both accountings.)
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct ExitDebt {
+    pub energy_kj: f64,
+    pub seconds: f64,
+}
+
+/// The [`ExitDebt`] of leaving at `v` (m/s), integrated at the world's step; `idm.v_tar`
+/// is the limit.
+pub fn exit_debt(energy: &EnergyParams, idm: &Idm, v: f64) -> ExitDebt {
+    let limit = idm.v_tar;
+    let (mut v, mut x, mut t, mut e) = (v.clamp(0.0, limit), 0.0, 0.0, 0.0);
+    while v < limit - REGAINED {
+        let a = idm.free(v);
+        e += step_energy(energy, v, a, DT).truncated;
+        x += v * DT + 0.5 * a * DT * DT;
+        v = (v + a * DT).min(limit);
+        t += DT;
+    }
+    if t == 0.0 {
+        return ExitDebt::default();
+    }
+    let cruise_s = x / limit;
+    ExitDebt {
+        energy_kj: (e - step_energy(energy, limit, 0.0, cruise_s).truncated) / 1000.0,
+        seconds: t - cruise_s,
+    }
 }
 
 impl EgoRun {
@@ -79,8 +127,17 @@ impl EgoRun {
             collisions: 0,
             red_light_entries: 0,
             travel_time: None,
+            end_speed: entry_speed,
+            exit_debt: ExitDebt::default(),
             status: EgoStatus::Running,
             energy: cfg.energy,
+            idm: Idm::new(
+                cfg.ego.idm_a,
+                cfg.ego.idm_b,
+                cfg.ego.idm_s0,
+                cfg.ego.idm_t,
+                cfg.road.speed_limit,
+            ),
             exit: cfg.road.exit,
             time_limit: cfg.ego.time_limit,
         }
@@ -101,27 +158,34 @@ impl EgoRun {
             self.stops += 1;
         }
         self.stopped = now_stopped;
+        self.end_speed = v;
         if x0 < self.exit && x >= self.exit {
             let frac = (self.exit - x0) / (x - x0);
             self.travel_time = Some((self.steps as f64 + frac) * DT);
-            self.status = EgoStatus::Exited;
+            self.end_speed = v0 + frac * (v - v0);
+            self.end(EgoStatus::Exited);
         }
         self.steps += 1;
         if self.status == EgoStatus::Running && self.steps as f64 * DT >= self.time_limit - 1e-9 {
-            self.status = EgoStatus::TimedOut;
+            self.end(EgoStatus::TimedOut);
         }
+    }
+
+    fn end(&mut self, status: EgoStatus) {
+        self.status = status;
+        self.exit_debt = exit_debt(&self.energy, &self.idm, self.end_speed);
     }
 
     /// The ego's entry was refused (no safe gap for as long as its time limit): the run
     /// ends truncated without having driven.
     pub(super) fn refuse(&mut self) {
-        self.status = EgoStatus::TimedOut;
+        self.end(EgoStatus::TimedOut);
     }
 
     pub(super) fn collide(&mut self) {
         self.collisions += 1;
         if self.status == EgoStatus::Running {
-            self.status = EgoStatus::Collided;
+            self.end(EgoStatus::Collided);
         }
     }
 
@@ -147,6 +211,8 @@ impl EgoRun {
             collisions: self.collisions,
             red_light_violations: self.red_light_entries,
             completed: self.status == EgoStatus::Exited,
+            exit_speed: self.end_speed,
+            exit_debt: self.exit_debt,
         }
     }
 }

@@ -13,7 +13,7 @@ mod vehicle;
 
 use rand::Rng;
 
-pub use ego_run::{EgoCommand, EgoRun, EgoStatus, RunMetrics};
+pub use ego_run::{EgoCommand, EgoRun, EgoStatus, ExitDebt, RunMetrics, exit_debt};
 pub use gaps::{Approaching, entry_acceptable, gaps_in_lane, lane_change_acceptable};
 pub use neighbours::{Lanes, Neighbours, Place, nearest_ahead, nearest_behind, neighbours};
 pub use signal::{Phase, Signal, Spat};

@@ -292,6 +292,40 @@ fn ego_collision_terminates_and_exit_completes() {
         (m.energy_kj - expected_kj).abs() < 0.05 * expected_kj,
         "{m:?}"
     );
+    // Leaving at the limit owes nothing.
+    assert!((m.exit_speed - 50.0 / 3.6).abs() < 1e-9, "{m:?}");
+    assert_eq!(m.exit_debt, ExitDebt::default());
+}
+
+/// The exit debt is what makes trips that leave at different speeds comparable: from a
+/// standstill it lies between the kinetic energy of the limit and that energy drawn through
+/// the drivetrain (less, by the resistance a slower start saves over cruising), it
+/// shrinks as the exit speed rises, and it never credits a slow exit.
+#[test]
+fn exit_debt_charges_the_kinetic_energy_a_slow_exit_leaves_unpaid() {
+    let cfg = WorldConfig::default();
+    let w = World::new(&cfg, None, &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+    let (idm, limit) = (w.ego_idm(), cfg.road.speed_limit);
+    let e = &cfg.energy;
+    let kinetic_kj = 0.5 * e.mass * limit * limit / 1000.0;
+    let through_drivetrain = kinetic_kj / (e.driveline_eff * e.motor_eff);
+    let from_rest = exit_debt(e, &idm, 0.0);
+    assert!(
+        from_rest.energy_kj > kinetic_kj && from_rest.energy_kj < through_drivetrain,
+        "{from_rest:?} vs {kinetic_kj} / {through_drivetrain} kJ"
+    );
+    // No start loses less time than one at a constant a: v / (2 a).
+    assert!(from_rest.seconds > limit / (2.0 * idm.a), "{from_rest:?}");
+    let mut last = from_rest;
+    for kph in [10.0, 20.0, 30.0, 40.0, 49.0] {
+        let d = exit_debt(e, &idm, kph / 3.6);
+        assert!(
+            d.energy_kj < last.energy_kj && d.seconds < last.seconds && d.energy_kj > 0.0,
+            "{kph} km/h: {d:?} after {last:?}"
+        );
+        last = d;
+    }
+    assert_eq!(exit_debt(e, &idm, limit), ExitDebt::default());
 }
 
 #[test]

@@ -78,6 +78,34 @@ fn bad_calls_are_errors_not_panics() {
             .to_string()
             .contains("env.entry_speed_kph")
     );
+    for debt in [-0.1, 1.5, f64::NAN] {
+        let mut cfg = quiet();
+        cfg.weights.exit_debt = debt;
+        let err = Env::new(cfg).unwrap_err().to_string();
+        assert!(err.contains("env.weights.exit_debt"), "{debt}: {err}");
+    }
+}
+
+/// With `exit_debt = 1` the exit's decision pays for the speed the ego leaves without:
+/// its energy term is the paper reward's less the run's whole debt, and nothing else moves.
+#[test]
+fn the_exit_decision_pays_the_exit_debt_when_the_reward_asks() {
+    let run = |debt: f64| {
+        let mut cfg = quiet();
+        cfg.weights.exit_debt = debt;
+        let mut env = Env::new(cfg).unwrap();
+        episode(&mut env, 4, None, RandomActions::new(7))
+    };
+    let (paper, charged) = (run(0.0), run(1.0));
+    assert_eq!(paper.len(), charged.len());
+    let (last_p, last_c) = (paper.last().unwrap(), charged.last().unwrap());
+    assert!(last_c.terminated, "the run must reach the exit");
+    let debt = last_c.info.metrics.exit_debt.energy_kj;
+    assert!(debt > 0.0, "random actions leave below the limit");
+    assert!((last_p.info.terms.energy - last_c.info.terms.energy - debt).abs() < 1e-9);
+    for (p, c) in paper.iter().zip(&charged).take(paper.len() - 1) {
+        assert_eq!(p.reward, c.reward);
+    }
 }
 
 #[test]

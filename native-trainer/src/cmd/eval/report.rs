@@ -34,6 +34,16 @@ pub fn markdown(s: &Summary, scenarios: &[Scenario], regen: bool) -> String {
         out += "\n### Average improvement per entry time C, regen accounting\n\n";
         out += &averages(s, scenarios, &[Metric::EnergyRegen]);
     }
+    out += "\n## To the limit: the trips completed to a common exit speed\n\n";
+    out += "The tables above stop at the exit (x = 550 m), so a trip that leaves below the \
+            speed limit is credited with the energy it has yet to spend regaining it. Here \
+            each trip pays its exit debt: the ego goes on under its IDM free-road law back \
+            to the limit, charged the truncated energy and time of that stretch beyond \
+            cruising it at the limit (docs/results.md, \"The exit-speed blind spot\").\n\n";
+    out += "### Energy to the limit (kJ)\n\n";
+    out += &per_scenario(s, scenarios, Metric::EnergyToLimit);
+    out += "\n### Average improvement per entry time C, to the limit\n\n";
+    out += &averages(s, scenarios, &[Metric::EnergyToLimit, Metric::TimeToLimit]);
     out += "\n## Safety and driving, all runs\n\n";
     out += &totals(s);
     if s.policies.contains(&"idm") {
@@ -61,6 +71,9 @@ pub fn totals_table(totals: &[Totals]) -> String {
         "Energy (kJ)",
         "Energy regen (kJ)",
         "Travel time (s)",
+        "Exit speed (km/h)",
+        "Energy to limit (kJ)",
+        "Time to limit (s)",
     ];
     let rows = totals
         .iter()
@@ -77,6 +90,9 @@ pub fn totals_table(totals: &[Totals]) -> String {
                 format!("{:.1}", per_run(t.sums[Metric::Energy as usize])),
                 format!("{:.1}", per_run(t.sums[Metric::EnergyRegen as usize])),
                 format!("{:.2}", per_run(t.sums[Metric::TravelTime as usize])),
+                format!("{:.1}", per_run(t.sums[Metric::ExitSpeed as usize])),
+                format!("{:.1}", per_run(t.sums[Metric::EnergyToLimit as usize])),
+                format!("{:.2}", per_run(t.sums[Metric::TimeToLimit as usize])),
             ]
         })
         .collect::<Vec<_>>();
@@ -86,7 +102,7 @@ pub fn totals_table(totals: &[Totals]) -> String {
 fn value(metric: Metric, x: Option<f64>) -> String {
     match (metric, x) {
         (_, None) => "–".into(),
-        (Metric::TravelTime, Some(x)) => format!("{x:.2}"),
+        (m, Some(x)) if m.is_time() => format!("{x:.2}"),
         (_, Some(x)) => format!("{x:.1}"),
     }
 }
@@ -156,11 +172,14 @@ fn averages(s: &Summary, scenarios: &[Scenario], metrics: &[Metric]) -> String {
     for &metric in metrics {
         let what = match metric {
             Metric::TravelTime => "Time",
+            Metric::TimeToLimit => "Time to limit",
+            Metric::EnergyToLimit => "Energy to limit",
             _ => "Energy",
         };
         for (p, b) in s.pairs() {
             header.push(format!("{what}: {} vs {}", label(p), label(b)));
-            let paper_col = paper_pair(p, b).filter(|_| metric != Metric::EnergyRegen);
+            let paper_col =
+                paper_pair(p, b).filter(|_| matches!(metric, Metric::Energy | Metric::TravelTime));
             if paper_col.is_some() {
                 header.push("(paper)".into());
             }
@@ -208,12 +227,13 @@ fn paper_method(policy: &str) -> Option<Method> {
 }
 
 /// The paper's improvement of a method over its IDM on a grid scenario (none for the regen
-/// accounting, which the paper reports only as an overall figure).
+/// accounting, which the paper reports only as an overall figure, nor for the measures to
+/// the limit, which it does not have).
 fn paper_improvement(method: Method, sc: Scenario, metric: Metric) -> Option<f64> {
     let of = match metric {
         Metric::Energy => paper::energy,
         Metric::TravelTime => paper::travel_time,
-        Metric::EnergyRegen => return None,
+        _ => return None,
     };
     Some(improvement(of(Method::Idm, sc)?, of(method, sc)?))
 }

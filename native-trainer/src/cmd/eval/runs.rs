@@ -330,14 +330,15 @@ impl Queue<'_> {
 /// The header of `runs.csv`.
 pub const HEADER: &str = "policy,scenario,entry_s,speed_kph,seed,energy_kj,energy_regen_kj,\
                           travel_time_s,stops,lane_changes,collisions,red_light_violations,\
-                          completed,sweep,demand_veh_h,entry_delay_s";
+                          completed,sweep,demand_veh_h,entry_delay_s,exit_speed_kph,\
+                          exit_debt_kj,exit_debt_s";
 
 /// One run's row of `runs.csv` (no newline). The scenario, seed, policy and demand are all
 /// `ecodrive simulate` needs to rerun it.
 pub fn row(r: &RunRecord) -> String {
     let (s, m) = (r.job.scenario, &r.metrics);
     format!(
-        "{},{},{},{},{},{:.4},{:.4},{:.3},{},{},{},{},{},{},{},{:.2}",
+        "{},{},{},{},{},{:.4},{:.4},{:.3},{},{},{},{},{},{},{},{:.2},{:.3},{:.4},{:.3}",
         r.policy,
         s,
         s.cycle_second,
@@ -354,7 +355,10 @@ pub fn row(r: &RunRecord) -> String {
         r.job.sweep.name(),
         // Empty: the configuration's demand.
         r.job.demand.map_or(String::new(), |d| d.to_string()),
-        r.entry_delay_s
+        r.entry_delay_s,
+        m.exit_speed * 3.6,
+        m.exit_debt.energy_kj,
+        m.exit_debt.seconds
     )
 }
 

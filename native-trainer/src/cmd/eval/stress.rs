@@ -222,6 +222,7 @@ mod tests {
             collisions: 0,
             red_light_violations: 0,
             completed: true,
+            ..RunMetrics::default()
         };
         let record = |collisions, completed, demand| RunRecord {
             job: Job {

@@ -20,17 +20,41 @@ pub enum Metric {
     EnergyRegen,
     /// s, entry to exit.
     TravelTime,
+    /// kJ, the paper's accounting plus the exit debt: the trip completed to the limit.
+    EnergyToLimit,
+    /// s, travel time plus the exit debt's.
+    TimeToLimit,
+    /// km/h at the exit.
+    ExitSpeed,
 }
 
+/// How many [`Metric`]s there are.
+const METRICS: usize = Metric::ALL.len();
+
 impl Metric {
-    const ALL: [Metric; 3] = [Metric::Energy, Metric::EnergyRegen, Metric::TravelTime];
+    const ALL: [Metric; 6] = [
+        Metric::Energy,
+        Metric::EnergyRegen,
+        Metric::TravelTime,
+        Metric::EnergyToLimit,
+        Metric::TimeToLimit,
+        Metric::ExitSpeed,
+    ];
 
     fn of(self, m: &RunMetrics) -> f64 {
         match self {
             Metric::Energy => m.energy_kj,
             Metric::EnergyRegen => m.energy_regen_kj,
             Metric::TravelTime => m.travel_time_s,
+            Metric::EnergyToLimit => m.energy_kj + m.exit_debt.energy_kj,
+            Metric::TimeToLimit => m.travel_time_s + m.exit_debt.seconds,
+            Metric::ExitSpeed => m.exit_speed * 3.6,
         }
+    }
+
+    /// A time (two decimals in the tables) rather than an energy or a speed (one).
+    pub fn is_time(self) -> bool {
+        matches!(self, Metric::TravelTime | Metric::TimeToLimit)
     }
 
     fn index(self) -> usize {
@@ -44,7 +68,7 @@ struct Cell {
     policy: &'static str,
     scenario: Scenario,
     runs: usize,
-    sums: [f64; 3],
+    sums: [f64; METRICS],
 }
 
 /// Counts over every run of one policy.
@@ -57,7 +81,7 @@ pub struct Totals {
     pub red_light_entries: u64,
     pub stops: u64,
     pub lane_changes: u64,
-    pub sums: [f64; 3],
+    pub sums: [f64; METRICS],
 }
 
 /// Everything the tables and plots need from the runs.
@@ -116,7 +140,7 @@ impl Summary {
                         policy: r.policy,
                         scenario: r.job.scenario,
                         runs: 0,
-                        sums: [0.0; 3],
+                        sums: [0.0; METRICS],
                     });
                     let last = cells.len() - 1;
                     &mut cells[last]
@@ -224,6 +248,11 @@ mod tests {
                 collisions: 0,
                 red_light_violations: 0,
                 completed: true,
+                exit_speed: 10.0,
+                exit_debt: ecodrive_core::world::ExitDebt {
+                    energy_kj: e / 10.0,
+                    seconds: 1.0,
+                },
             },
         }
     }
@@ -252,6 +281,10 @@ mod tests {
         assert_eq!(s.mean("idm", a, Metric::Energy), Some(200.0));
         assert_eq!(s.mean("idm", a, Metric::EnergyRegen), Some(100.0));
         assert_eq!(s.mean("idm", a, Metric::TravelTime), Some(50.0));
+        // The exit debt (a tenth of the energy, 1 s) completes each trip to the limit.
+        assert_eq!(s.mean("idm", a, Metric::EnergyToLimit), Some(220.0));
+        assert_eq!(s.mean("idm", a, Metric::TimeToLimit), Some(51.0));
+        assert_eq!(s.mean("idm", a, Metric::ExitSpeed), Some(36.0));
         let pair = ("graph", "idm");
         // a: (200 - 150) / 200 = 0.25; b: (400 - 100) / 400 = 0.75.
         assert_eq!(s.improvement(pair, a, Metric::Energy), Some(0.25));
