@@ -31,6 +31,9 @@ export function showResults(rows, runs, what) {
       idm && r !== idm ? pct(idm.travelTimeS, r.travelTimeS) : { text: '' },
       { text: String(r.stops) },
       { text: String(r.laneChanges) },
+      { text: r.exitSpeedKph.toFixed(1) },
+      { text: toLimit(r).toFixed(1) },
+      idm && r !== idm ? pct(toLimit(idm), toLimit(r)) : { text: '' },
       { text: outcome(r) },
     ];
     for (const c of cells) {
@@ -40,6 +43,11 @@ export function showResults(rows, runs, what) {
     }
   });
   $('results').hidden = false;
+}
+
+/** The trip's energy plus its exit debt: what it costs to leave at the speed limit. */
+function toLimit(r) {
+  return r.energyKj + r.exitDebtKj;
 }
 
 function outcome(r) {
