@@ -26,26 +26,28 @@ fn columns(text: &str, key: usize, energy: usize, time: usize) -> Vec<(String, S
         .collect()
 }
 
+fn tiny_front(out: &Path, measure: &[&str]) {
+    let mut args = vec![
+        "--scenarios",
+        "C30S20",
+        "--seeds",
+        "1",
+        "--graph-prices",
+        "4000",
+        "--oracle-prices",
+        "4000",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend(measure);
+    assert_ok(&ecodrive("front", &args));
+}
+
 #[test]
 fn a_tiny_front_matches_evals_runs_and_writes_a_whole_png() {
-    let (front_dir, eval_dir) = (temp("tiny"), temp("tiny-eval"));
-    let out = front_dir.to_str().unwrap();
-    let run = ecodrive(
-        "front",
-        &[
-            "--scenarios",
-            "C30S20",
-            "--seeds",
-            "1",
-            "--graph-prices",
-            "4000",
-            "--oracle-prices",
-            "4000",
-            "--out",
-            out,
-        ],
-    );
-    assert_ok(&run);
+    let (front_dir, eval_dir, limit_dir) = (temp("tiny"), temp("tiny-eval"), temp("tiny-limit"));
+    tiny_front(&front_dir, &["--trip"]);
+    tiny_front(&limit_dir, &[]);
     let run = ecodrive(
         "eval",
         &[
@@ -76,6 +78,21 @@ fn a_tiny_front_matches_evals_runs_and_writes_a_whole_png() {
         // runs.csv has three decimals of time, front.csv three too.
         assert_eq!(row_f.2, row_e.2, "{family} time");
     }
+    // To the limit (the default), each point is its run plus the run's exit debt
+    // (runs.csv: exit_debt_kj 17, exit_debt_s 18).
+    let limit = std::fs::read_to_string(limit_dir.join("front.csv")).unwrap();
+    let debt = columns(&eval, 0, 17, 18);
+    let num = |s: &str| s.parse::<f64>().unwrap();
+    for ((row_l, row_e), row_d) in columns(&limit, 0, 7, 8).iter().zip(&e).zip(&debt) {
+        assert!(
+            (num(&row_l.1) - num(&row_e.1) - num(&row_d.1)).abs() < 2e-4,
+            "{limit}"
+        );
+        assert!(
+            (num(&row_l.2) - num(&row_e.2) - num(&row_d.2)).abs() < 2e-3,
+            "{limit}"
+        );
+    }
     // The oracle's own point reaches all of its saving.
     assert!(
         front.lines().nth(3).unwrap().ends_with(",1.0000"),
@@ -94,7 +111,7 @@ fn a_tiny_front_matches_evals_runs_and_writes_a_whole_png() {
         .filter(|n| n.ends_with(".tmp"))
         .collect();
     assert!(left.is_empty(), "{left:?}");
-    for d in [&front_dir, &eval_dir] {
+    for d in [&front_dir, &eval_dir, &limit_dir] {
         std::fs::remove_dir_all(d).ok();
     }
 }

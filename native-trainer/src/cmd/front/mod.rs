@@ -19,7 +19,7 @@ use ecodrive_core::{Policy, Scenario, WorldConfig};
 use rayon::prelude::*;
 
 pub use args::{HrlFolder, Prices};
-pub use table::{Family, Point};
+pub use table::{Family, Measure, Point};
 
 use crate::cmd::eval::{ScenarioList, Seeds, progress_bar};
 use crate::cmd::policies::{read_weights, seeded};
@@ -49,6 +49,10 @@ pub struct Args {
     /// World configuration (TOML); none means the spec's defaults.
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Count the paper's measure, entry to exit, instead of each trip to the speed limit
+    /// (the trip plus its exit debt, which keeps slow exits from looking cheap).
+    #[arg(long)]
+    trip: bool,
     /// Output folder for front.png, front.csv and front.md.
     #[arg(long)]
     out: PathBuf,
@@ -212,13 +216,19 @@ fn paper_marks(idm: &Point) -> Vec<FrontMark> {
 }
 
 /// The table's points for the results of [`run_points`].
-fn points(entries: &[Entry], results: &[Vec<RunMetrics>]) -> Vec<Point> {
+fn points(entries: &[Entry], results: &[Vec<RunMetrics>], measure: Measure) -> Vec<Point> {
     entries
         .iter()
         .enumerate()
         .map(|(e, entry)| {
             let runs: Vec<RunMetrics> = results.iter().map(|r| r[e]).collect();
-            Point::new(entry.family, entry.label.clone(), entry.price, &runs)
+            Point::new(
+                entry.family,
+                entry.label.clone(),
+                entry.price,
+                &runs,
+                measure,
+            )
         })
         .collect()
 }
@@ -251,10 +261,15 @@ pub fn run(a: Args) -> Result<()> {
     let started = std::time::Instant::now();
     let results = run_points(&cfg, &runs, &entries, &networks)?;
     let seconds = started.elapsed().as_secs_f64();
-    let points = points(&entries, &results);
+    let measure = if a.trip {
+        Measure::Trip
+    } else {
+        Measure::ToLimit
+    };
+    let points = points(&entries, &results, measure);
 
     write_atomic(&a.out.join("front.csv"), table::csv(&points).as_bytes())?;
-    let md = table::markdown(&points, runs.len());
+    let md = table::markdown(&points, runs.len(), measure);
     write_atomic(&a.out.join("front.md"), md.as_bytes())?;
     let series = [Family::Graph, Family::Oracle, Family::Hrl, Family::Idm]
         .into_iter()
@@ -284,7 +299,8 @@ pub fn run(a: Args) -> Result<()> {
         .unwrap_or_default();
     let png = a.out.join("front.png");
     let title = format!(
-        "Energy-time front: {} scenarios x {} seeds",
+        "Energy-time front, {}: {} scenarios x {} seeds",
+        measure.describe(),
         a.scenarios.0.len(),
         a.seeds.0.len()
     );

@@ -38,15 +38,56 @@ pub struct Point {
     pub completed: usize,
     pub collisions: u32,
     pub red_light_entries: u32,
+    /// In the front's [`Measure`].
     pub energy_kj: f64,
     pub travel_time_s: f64,
     pub stops: f64,
+    pub exit_speed_kph: f64,
+}
+
+/// What the front's axes count.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Measure {
+    /// Each trip plus its exit debt: every policy leaves at the limit (the default).
+    ToLimit,
+    /// The paper's: entry to exit, whatever the exit speed.
+    Trip,
+}
+
+impl Measure {
+    fn energy(self, m: &RunMetrics) -> f64 {
+        match self {
+            Measure::ToLimit => m.energy_kj + m.exit_debt.energy_kj,
+            Measure::Trip => m.energy_kj,
+        }
+    }
+
+    fn time(self, m: &RunMetrics) -> f64 {
+        match self {
+            Measure::ToLimit => m.travel_time_s + m.exit_debt.seconds,
+            Measure::Trip => m.travel_time_s,
+        }
+    }
+
+    /// The axes' and the table's words for it.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Measure::ToLimit => "to the limit (trip + exit debt)",
+            Measure::Trip => "entry to exit (the paper's)",
+        }
+    }
 }
 
 impl Point {
     /// The means over `runs` (all of them, in a fixed order: the sums do not depend on
     /// the thread count).
-    pub fn new(family: Family, label: String, price: Option<f64>, runs: &[RunMetrics]) -> Self {
+    pub fn new(
+        family: Family,
+        label: String,
+        price: Option<f64>,
+        runs: &[RunMetrics],
+        measure: Measure,
+    ) -> Self {
         let n = runs.len().max(1) as f64;
         let mean = |f: fn(&RunMetrics) -> f64| runs.iter().map(f).sum::<f64>() / n;
         Self {
@@ -57,9 +98,10 @@ impl Point {
             completed: runs.iter().filter(|m| m.completed).count(),
             collisions: runs.iter().map(|m| m.collisions).sum(),
             red_light_entries: runs.iter().map(|m| m.red_light_violations).sum(),
-            energy_kj: mean(|m| m.energy_kj),
-            travel_time_s: mean(|m| m.travel_time_s),
+            energy_kj: runs.iter().map(|m| measure.energy(m)).sum::<f64>() / n,
+            travel_time_s: runs.iter().map(|m| measure.time(m)).sum::<f64>() / n,
             stops: mean(|m| f64::from(m.stops)),
+            exit_speed_kph: mean(|m| m.exit_speed * 3.6),
         }
     }
 
@@ -117,13 +159,14 @@ pub fn csv(points: &[Point]) -> String {
     let oracle = oracle_curve(points);
     let mut out = String::from(
         "family,label,time_price_j_s,runs,completed,collisions,red_light_entries,energy_kj,\
-         travel_time_s,stops,oracle_energy_at_time_kj,oracle_inside,oracle_saving_share\n",
+         travel_time_s,stops,exit_speed_kph,oracle_energy_at_time_kj,oracle_inside,\
+         oracle_saving_share\n",
     );
     for p in points {
         let at = oracle_energy_at(&oracle, p.travel_time_s);
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{:.4},{:.3},{:.3},{},{},{}",
+            "{},{},{},{},{},{},{},{:.4},{:.3},{:.3},{:.3},{},{},{}",
             p.family.name(),
             p.label,
             p.price.map_or(String::new(), |x| x.to_string()),
@@ -134,6 +177,7 @@ pub fn csv(points: &[Point]) -> String {
             p.energy_kj,
             p.travel_time_s,
             p.stops,
+            p.exit_speed_kph,
             at.map_or(String::new(), |a| format!("{:.4}", a.0)),
             at.map_or(String::new(), |a| a.1.to_string()),
             share(idm, &oracle, p).map_or(String::new(), |s| format!("{s:.4}")),
@@ -143,13 +187,16 @@ pub fn csv(points: &[Point]) -> String {
 }
 
 /// `front.md`: the same table for people.
-pub fn markdown(points: &[Point], runs_per_point: usize) -> String {
+pub fn markdown(points: &[Point], runs_per_point: usize, measure: Measure) -> String {
     let idm = points.iter().find(|p| p.family == Family::Idm);
     let oracle = oracle_curve(points);
-    let mut out = String::from(
-        "| point | runs | completed | collisions | red-light entries | energy (kJ) | travel \
-         time (s) | stops/run | oracle at that time (kJ) | share of the oracle's saving |\n\
-         | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n",
+    let mut out = format!(
+        "Energy and travel time {}.\n\n\
+         | point | runs | completed | collisions | red-light entries | energy (kJ) | travel \
+         time (s) | stops/run | exit (km/h) | oracle at that time (kJ) | share of the \
+         oracle's saving |\n\
+         | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n",
+        measure.describe()
     );
     for p in points {
         let at = oracle_energy_at(&oracle, p.travel_time_s);
@@ -160,7 +207,7 @@ pub fn markdown(points: &[Point], runs_per_point: usize) -> String {
             share(idm, &oracle, p).map_or("-".to_string(), |s| format!("{:.0} %", 100.0 * s));
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {} | {:.1} | {:.2} | {:.2} | {at} | {share} |",
+            "| {} | {} | {} | {} | {} | {:.1} | {:.2} | {:.2} | {:.1} | {at} | {share} |",
             p.name(),
             p.runs,
             p.completed,
@@ -169,6 +216,7 @@ pub fn markdown(points: &[Point], runs_per_point: usize) -> String {
             p.energy_kj,
             p.travel_time_s,
             p.stops,
+            p.exit_speed_kph,
         );
     }
     let _ = writeln!(
@@ -197,6 +245,7 @@ mod tests {
             energy_kj,
             travel_time_s,
             stops: 0.0,
+            exit_speed_kph: 50.0,
         }
     }
 
@@ -208,6 +257,28 @@ mod tests {
         assert_eq!(oracle_energy_at(&curve, 50.0), Some((260.0, false)));
         assert_eq!(oracle_energy_at(&curve, 90.0), Some((200.0, false)));
         assert_eq!(oracle_energy_at(&[], 70.0), None);
+    }
+
+    #[test]
+    fn to_the_limit_each_trip_pays_its_exit_debt() {
+        use ecodrive_core::world::ExitDebt;
+        let run = |energy_kj, exit_speed, debt_kj, debt_s| RunMetrics {
+            energy_kj,
+            travel_time_s: 60.0,
+            completed: true,
+            exit_speed,
+            exit_debt: ExitDebt {
+                energy_kj: debt_kj,
+                seconds: debt_s,
+            },
+            ..RunMetrics::default()
+        };
+        let runs = [run(200.0, 5.0, 80.0, 2.0), run(260.0, 50.0 / 3.6, 0.0, 0.0)];
+        let p = |m| Point::new(Family::Hrl, "x".into(), None, &runs, m);
+        let (limit, trip) = (p(Measure::ToLimit), p(Measure::Trip));
+        assert_eq!((trip.energy_kj, trip.travel_time_s), (230.0, 60.0));
+        assert_eq!((limit.energy_kj, limit.travel_time_s), (270.0, 61.0));
+        assert!((limit.exit_speed_kph - (18.0 + 50.0) / 2.0).abs() < 1e-9);
     }
 
     #[test]
