@@ -9,9 +9,10 @@ export PATH := $(PATH):$(or $(CARGO_HOME),$(HOME)/.cargo)/bin
 # Each target installs (idempotently) only the tools it needs: see scripts/deps.sh.
 DEPS := scripts/deps.sh
 EXPERIMENT_OUT ?= runs/experiment
-# The shipped policy's reward: the paper's weights but energy 0.35 (docs/training.md says
-# why); `make experiment EXPERIMENT_REWARD=` trains with the paper's weights.
-EXPERIMENT_REWARD ?= energy=0.35
+# The shipped policy's recipe (a whole training config: the `cpu` preset, 500,000
+# decisions, energy weight 0.35, the exit debt charged; docs/training.md says why);
+# `make experiment EXPERIMENT_RECIPE=path/config.json` trains another, e.g. a run's own.
+EXPERIMENT_RECIPE ?= recipes/shipped.json
 
 .PHONY: test deps check native wasm browser page pkg demo experiment bench python python-test
 
@@ -64,11 +65,11 @@ demo: pkg
 ## The paper's experiment (see README). It needs nothing but cargo: no install step.
 experiment:
 	$(CARGO) build --release -p ecodrive-trainer
-	# Train the cpu preset (continues an interrupted run), then export its network.
+	# Train the recipe (continues an interrupted run), then export its network.
 	if [[ -f $(EXPERIMENT_OUT)/train/checkpoint.bin ]]; then
-	  ./target/release/ecodrive train --preset cpu --out $(EXPERIMENT_OUT)/train --resume
+	  ./target/release/ecodrive train --out $(EXPERIMENT_OUT)/train --resume
 	else
-	  ./target/release/ecodrive train --preset cpu --out $(EXPERIMENT_OUT)/train --reward "$(EXPERIMENT_REWARD)"
+	  ./target/release/ecodrive train --recipe $(EXPERIMENT_RECIPE) --out $(EXPERIMENT_OUT)/train
 	fi
 	./target/release/ecodrive export --run $(EXPERIMENT_OUT)/train --out $(EXPERIMENT_OUT)/policy
 	./target/release/ecodrive eval --policies idm,graph,hrl --weights $(EXPERIMENT_OUT)/policy --scenarios all --seeds 1..10 --out $(EXPERIMENT_OUT)

@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::learner::LearnConfig;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct TrainConfig {
     pub preset: Preset,
     pub net: NetConfig,
@@ -64,6 +65,17 @@ impl TrainConfig {
             camera: self.net.conv.is_some(),
             ..EnvConfig::default()
         }
+    }
+
+    /// A whole config from a JSON file (a run's config.json or a recipe), validated.
+    pub fn read(path: &std::path::Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("reading the training config {}", path.display()))?;
+        let cfg: TrainConfig = serde_json::from_str(&text)
+            .with_context(|| format!("the training config {}", path.display()))?;
+        cfg.validate()
+            .with_context(|| format!("the training config {}", path.display()))?;
+        Ok(cfg)
     }
 
     /// Checks every field, naming the one out of range.
@@ -275,5 +287,56 @@ mod tests {
         let short = TrainConfig::preset(Preset::Cpu).with_steps(1_000);
         assert_eq!(short.steps, 1_000);
         assert!(short.observe <= 250 && short.eps_steps < 1_000);
+    }
+
+    #[test]
+    fn a_recipe_file_reads_back_whole_and_bad_ones_name_the_problem() {
+        let dir = std::env::temp_dir().join(format!("ecodrive-recipe-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("r.json");
+        let mut cfg = TrainConfig::preset(Preset::Vector).with_steps(12_345);
+        cfg.n_step = 3;
+        cfg.reward.exit_debt = 1.0;
+        std::fs::write(&path, serde_json::to_string_pretty(&cfg).unwrap()).unwrap();
+        assert_eq!(TrainConfig::read(&path).unwrap(), cfg);
+        let text = serde_json::to_string(&cfg).unwrap();
+        for (bad, says) in [
+            (text.replace("\"n_step\":3", "\"n_steps\":3"), "n_steps"),
+            (text.replace("\"n_step\":3", "\"n_step\":0"), "n_step"),
+            (
+                text.replace("\"exit_debt\":1.0", "\"exit_debt\":2.0"),
+                "exit_debt",
+            ),
+            (text[..text.len() / 2].to_string(), "EOF"),
+        ] {
+            std::fs::write(&path, bad).unwrap();
+            let err = format!("{:#}", TrainConfig::read(&path).unwrap_err());
+            assert!(
+                err.contains(says) && err.contains("r.json"),
+                "{says}: {err}"
+            );
+        }
+        let missing = format!(
+            "{:#}",
+            TrainConfig::read(&dir.join("none.json")).unwrap_err()
+        );
+        assert!(missing.contains("none.json"), "{missing}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// The shipped recipes (`make experiment` trains one) stay readable as the config
+    /// grows.
+    #[test]
+    fn the_recipes_in_the_repository_are_valid() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../recipes");
+        let mut n = 0;
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "json") {
+                TrainConfig::read(&path).unwrap();
+                n += 1;
+            }
+        }
+        assert!(n > 0, "no recipe in {}", dir.display());
     }
 }

@@ -18,6 +18,7 @@ pub use ecodrive_core::agent::obs::IMAGE_LEN;
 
 /// The learner's hyperparameters.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LearnConfig {
     pub lr: f64,
     pub gamma: f64,

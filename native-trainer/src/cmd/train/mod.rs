@@ -25,6 +25,11 @@ pub struct Args {
     /// Network and hyperparameter preset: paper, cpu, smoke, vector.
     #[arg(long, default_value = "cpu")]
     pub preset: String,
+    /// Start from a whole training config instead of a preset: a run's own config.json,
+    /// or a recipe such as `recipes/light.json` (`make experiment`'s); `--steps`,
+    /// `--reward` and `--set` still apply over it.
+    #[arg(long, value_name = "CONFIG.json", conflicts_with = "preset")]
+    pub recipe: Option<PathBuf>,
     /// Run folder: checkpoint, journeys.csv, curves.png, weights.
     #[arg(long)]
     pub out: PathBuf,
@@ -81,13 +86,19 @@ pub fn run(args: Args) -> Result<()> {
                 ckpt.display()
             );
         }
-        let preset = Preset::parse(&args.preset)?;
-        let mut cfg = TrainConfig::preset(preset);
+        let mut cfg = match &args.recipe {
+            Some(path) => TrainConfig::read(path)?,
+            None => TrainConfig::preset(Preset::parse(&args.preset)?),
+        };
         if let Some(steps) = args.steps {
             cfg = cfg.with_steps(steps);
         }
-        cfg.learn.double = !args.plain_dqn;
-        cfg.reward = args.reward.unwrap_or_default();
+        if args.plain_dqn {
+            cfg.learn.double = false;
+        }
+        if let Some(reward) = args.reward {
+            cfg.reward = reward;
+        }
         let cfg = cfg.with_sets(&args.sets)?;
         Trainer::new(cfg, args.seed, &dev)?
     };

@@ -1,0 +1,89 @@
+//! `ecodrive train --recipe`: a whole training config from a file, with `--steps` and
+//! `--set` still applied over it (how `make experiment` trains the shipped recipe).
+
+mod common;
+
+use common::{assert_ok, ecodrive};
+
+#[test]
+fn a_recipe_trains_as_written_with_the_command_lines_changes_over_it() {
+    let dir = std::env::temp_dir().join(format!("ecodrive-train-recipe-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    std::fs::create_dir_all(&dir).unwrap();
+    // A run's own config.json is a recipe: take the smoke preset's, then change it.
+    let first = dir.join("first");
+    let out = first.to_str().unwrap();
+    let args = [
+        "--preset",
+        "smoke",
+        "--steps",
+        "300",
+        "--reward",
+        "exit_debt=1",
+        "--out",
+        out,
+    ];
+    assert_ok(&ecodrive("train", &args));
+    let recipe = first.join("config.json");
+    let second = dir.join("second");
+    let run = ecodrive(
+        "train",
+        &[
+            "--recipe",
+            recipe.to_str().unwrap(),
+            "--steps",
+            "200",
+            "--set",
+            "n_step=2",
+            "--out",
+            second.to_str().unwrap(),
+        ],
+    );
+    assert_ok(&run);
+    let read = |p: &std::path::Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p.join("config.json")).unwrap()).unwrap()
+    };
+    let (a, b) = (read(&first), read(&second));
+    assert_eq!(b["preset"], "smoke");
+    assert_eq!(b["reward"]["exit_debt"], 1.0, "the recipe's reward is kept");
+    assert_eq!(
+        (b["steps"].as_u64(), b["n_step"].as_u64()),
+        (Some(200), Some(2))
+    );
+    assert_eq!(
+        (a["net"].clone(), a["learn"].clone()),
+        (b["net"].clone(), b["learn"].clone())
+    );
+    assert!(second.join("policy.safetensors").is_file());
+
+    // A recipe and a preset at once, and a broken recipe, are refused with the reason.
+    let both = ecodrive(
+        "train",
+        &[
+            "--recipe",
+            recipe.to_str().unwrap(),
+            "--preset",
+            "cpu",
+            "--out",
+            out,
+        ],
+    );
+    assert!(!both.status.success());
+    assert!(String::from_utf8_lossy(&both.stderr).contains("--preset"));
+    let broken = dir.join("broken.json");
+    std::fs::write(&broken, "{\"preset\": \"smoke\"").unwrap();
+    let third = dir.join("third");
+    let bad = ecodrive(
+        "train",
+        &[
+            "--recipe",
+            broken.to_str().unwrap(),
+            "--out",
+            third.to_str().unwrap(),
+        ],
+    );
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("broken.json"));
+    assert!(!third.exists(), "nothing written for a refused recipe");
+    std::fs::remove_dir_all(&dir).ok();
+}
