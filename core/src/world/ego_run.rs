@@ -131,13 +131,7 @@ impl EgoRun {
             exit_debt: ExitDebt::default(),
             status: EgoStatus::Running,
             energy: cfg.energy,
-            idm: Idm::new(
-                cfg.ego.idm_a,
-                cfg.ego.idm_b,
-                cfg.ego.idm_s0,
-                cfg.ego.idm_t,
-                cfg.road.speed_limit,
-            ),
+            idm: super::ego_idm(cfg),
             exit: cfg.road.exit,
             time_limit: cfg.ego.time_limit,
         }

@@ -69,6 +69,12 @@ pub struct World {
     accel: Vec<f64>,
 }
 
+/// The ego's own IDM under `cfg`, v_tar = the speed limit.
+fn ego_idm(cfg: &WorldConfig) -> Idm {
+    let e = &cfg.ego;
+    Idm::new(e.idm_a, e.idm_b, e.idm_s0, e.idm_t, cfg.road.speed_limit)
+}
+
 impl World {
     /// Builds a world from a configuration (validated first), drawing every seed it will
     /// ever need from `rng`. With an ego entry, the signal is timed so that the ego enters at
@@ -232,14 +238,7 @@ impl World {
 
     /// The ego's own IDM (the rules' and the IDM baseline's), v_tar = speed limit.
     pub fn ego_idm(&self) -> Idm {
-        let e = &self.cfg.ego;
-        Idm::new(
-            e.idm_a,
-            e.idm_b,
-            e.idm_s0,
-            e.idm_t,
-            self.cfg.road.speed_limit,
-        )
+        ego_idm(&self.cfg)
     }
 
     /// The nearest vehicle ahead of vehicle `i` in any lane it occupies, as
