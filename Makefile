@@ -9,9 +9,10 @@ export PATH := $(PATH):$(or $(CARGO_HOME),$(HOME)/.cargo)/bin
 # Each target installs (idempotently) only the tools it needs: see scripts/deps.sh.
 DEPS := scripts/deps.sh
 EXPERIMENT_OUT ?= runs/experiment
-# The shipped policy's recipe (a whole training config: the `cpu` preset, 500,000
-# decisions, energy weight 0.35, the exit debt charged; docs/training.md says why);
-# `make experiment EXPERIMENT_RECIPE=path/config.json` trains another, e.g. a run's own.
+# The shipped policy's recipe (a whole training config: the `cpu` preset, 45,000
+# decisions, the paper's weights but energy 0.35; docs/training.md says why);
+# `make experiment EXPERIMENT_RECIPE=recipes/vector-hold-debt.json` trains the recipe that
+# came out best on the energy-time front, or any run's own config.json.
 EXPERIMENT_RECIPE ?= recipes/shipped.json
 
 .PHONY: test deps check native wasm browser page pkg demo experiment bench python python-test

@@ -338,5 +338,10 @@ mod tests {
             }
         }
         assert!(n > 0, "no recipe in {}", dir.display());
+        // `make experiment`'s recipe is the shipped policy's: the `cpu` preset with the
+        // energy weight 0.35 (www/policy's manifest records the same).
+        let mut shipped = TrainConfig::preset(Preset::Cpu);
+        shipped.reward.energy = 0.35;
+        assert_eq!(TrainConfig::read(&dir.join("shipped.json")).unwrap(), shipped);
     }
 }
