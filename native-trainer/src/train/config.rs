@@ -342,6 +342,9 @@ mod tests {
         // energy weight 0.35 (www/policy's manifest records the same).
         let mut shipped = TrainConfig::preset(Preset::Cpu);
         shipped.reward.energy = 0.35;
-        assert_eq!(TrainConfig::read(&dir.join("shipped.json")).unwrap(), shipped);
+        assert_eq!(
+            TrainConfig::read(&dir.join("shipped.json")).unwrap(),
+            shipped
+        );
     }
 }

@@ -242,8 +242,8 @@ fn a_smoke_run_trains_exports_and_drives_safely() {
     assert!(agent.decisions() > 0);
 }
 
-/// A short `cpu`-preset run beats uniformly random actions on a fixed scenario, in mean
-/// reward per decision (the undiscounted episode return favours whoever dawdles longest:
+/// A short `cpu`-preset run beats uniformly random actions over six fixed runs (three
+/// scenarios x two seeds), in mean reward per decision (the undiscounted episode return favours whoever dawdles longest:
 /// the velocity term is paid every decision). About 2.5 minutes on two cores; the figures:
 /// `cargo test --release -p ecodrive-trainer beats_random -- --nocapture`.
 #[test]
@@ -253,9 +253,20 @@ fn a_short_cpu_training_beats_random_actions() {
     while !t.done() {
         t.step_once().unwrap();
     }
-    let scenario = "C10S30".parse().unwrap();
-    let trained = greedy_return(&mut t, scenario, 5);
-    let random = random_return(scenario, 5);
+    // Several scenarios and seeds: one episode is too narrow a test (the network's float
+    // bits, and so the 6,000-decision policy, differ between CPUs' gemm kernels).
+    let (mut trained, mut random) = (0.0, 0.0);
+    for name in ["C10S30", "C30S20", "C50S40"] {
+        for seed in [5, 6] {
+            let scenario = name.parse().unwrap();
+            let (g, r) = (
+                greedy_return(&mut t, scenario, seed),
+                random_return(scenario, seed),
+            );
+            println!("{name} seed {seed}: trained {g:.4}, random {r:.4}");
+            (trained, random) = (trained + g / 6.0, random + r / 6.0);
+        }
+    }
     println!("mean reward per decision: trained {trained:.4}, random {random:.4}");
     assert!(trained > random, "trained {trained} vs random {random}");
 }
