@@ -79,6 +79,18 @@ pub struct RunMetrics {
     pub exit_debt: ExitDebt,
 }
 
+impl RunMetrics {
+    /// The trip's energy (the paper's accounting) plus its exit debt, kJ.
+    pub fn energy_to_limit_kj(&self) -> f64 {
+        self.energy_kj + self.exit_debt.energy_kj
+    }
+
+    /// The travel time plus the exit debt's, s.
+    pub fn time_to_limit_s(&self) -> f64 {
+        self.travel_time_s + self.exit_debt.seconds
+    }
+}
+
 /// What a trip that ends below the speed limit still owes: the ego goes on, on a free road
 /// under its own IDM free-road law, until it is back at the limit; the debt is that
 /// stretch's truncated energy and time minus those of cruising the same distance at the

@@ -46,8 +46,8 @@ impl Metric {
             Metric::Energy => m.energy_kj,
             Metric::EnergyRegen => m.energy_regen_kj,
             Metric::TravelTime => m.travel_time_s,
-            Metric::EnergyToLimit => m.energy_kj + m.exit_debt.energy_kj,
-            Metric::TimeToLimit => m.travel_time_s + m.exit_debt.seconds,
+            Metric::EnergyToLimit => m.energy_to_limit_kj(),
+            Metric::TimeToLimit => m.time_to_limit_s(),
             Metric::ExitSpeed => m.exit_speed * 3.6,
         }
     }

@@ -57,14 +57,14 @@ pub enum Measure {
 impl Measure {
     fn energy(self, m: &RunMetrics) -> f64 {
         match self {
-            Measure::ToLimit => m.energy_kj + m.exit_debt.energy_kj,
+            Measure::ToLimit => m.energy_to_limit_kj(),
             Measure::Trip => m.energy_kj,
         }
     }
 
     fn time(self, m: &RunMetrics) -> f64 {
         match self {
-            Measure::ToLimit => m.travel_time_s + m.exit_debt.seconds,
+            Measure::ToLimit => m.time_to_limit_s(),
             Measure::Trip => m.travel_time_s,
         }
     }
@@ -89,7 +89,7 @@ impl Point {
         measure: Measure,
     ) -> Self {
         let n = runs.len().max(1) as f64;
-        let mean = |f: fn(&RunMetrics) -> f64| runs.iter().map(f).sum::<f64>() / n;
+        let mean = |f: &dyn Fn(&RunMetrics) -> f64| runs.iter().map(f).sum::<f64>() / n;
         Self {
             family,
             label,
@@ -98,10 +98,10 @@ impl Point {
             completed: runs.iter().filter(|m| m.completed).count(),
             collisions: runs.iter().map(|m| m.collisions).sum(),
             red_light_entries: runs.iter().map(|m| m.red_light_violations).sum(),
-            energy_kj: runs.iter().map(|m| measure.energy(m)).sum::<f64>() / n,
-            travel_time_s: runs.iter().map(|m| measure.time(m)).sum::<f64>() / n,
-            stops: mean(|m| f64::from(m.stops)),
-            exit_speed_kph: mean(|m| m.exit_speed * 3.6),
+            energy_kj: mean(&|m| measure.energy(m)),
+            travel_time_s: mean(&|m| measure.time(m)),
+            stops: mean(&|m| f64::from(m.stops)),
+            exit_speed_kph: mean(&|m| m.exit_speed * 3.6),
         }
     }
 

@@ -26,7 +26,7 @@ pub struct Args {
     #[arg(long, default_value = "cpu")]
     pub preset: String,
     /// Start from a whole training config instead of a preset: a run's own config.json,
-    /// or a recipe such as `recipes/light.json` (`make experiment`'s); `--steps`,
+    /// or a recipe such as `recipes/shipped.json` (`make experiment`'s); `--steps`,
     /// `--reward` and `--set` still apply over it.
     #[arg(long, value_name = "CONFIG.json", conflicts_with = "preset")]
     pub recipe: Option<PathBuf>,
