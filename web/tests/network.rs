@@ -1,8 +1,10 @@
-//! The page's forward pass equals the native one: the `cpu` preset's network, initialised
-//! from a fixed seed, travels as safetensors bytes + manifest (the page's loading path) and
-//! gives the golden Q-values on a fixed camera stack and vector sequence. The goldens were
-//! printed by this test natively; in headless Chromium (candle with simd128) the values
-//! must agree to float rounding (summation order differs between SIMD widths).
+//! The page's forward pass equals the native one, bit for bit: the `cpu` preset's network,
+//! initialised from a fixed seed, travels as safetensors bytes + manifest (the page's
+//! loading path) and gives the golden Q-values on a fixed camera stack and vector sequence
+//! through the inference kernel the page acts with (`BatchNet`, whose summation order does
+//! not depend on the SIMD width). The goldens were printed by this test natively; headless
+//! Chromium (simd128) must give the same bits, and candle's composition the same values to
+//! float rounding.
 
 use candle_core::Device;
 use ecodrive_core::WorldConfig;
@@ -20,21 +22,22 @@ use wasm_bindgen_test::*;
 #[cfg(target_arch = "wasm32")]
 wasm_bindgen_test_configure!(run_in_browser);
 
-/// Q-values of the 13 actions, from the native run.
+/// Q-values of the 13 actions, from the native run (`{:?}` prints the shortest decimal that
+/// reads back as the same bits).
 const GOLDEN: [f32; 13] = [
-    -0.0043317466,
-    0.0028454629,
+    -0.004331746,
+    0.0028454575,
     0.0039202524,
-    -0.0044119516,
-    -0.0039892998,
-    -0.00055510923,
-    -0.0015064456,
-    -0.0060289856,
-    -0.006041958,
-    0.0018569408,
-    -0.009236503,
-    -0.00637595,
-    -0.0035051876,
+    -0.004411954,
+    -0.003989299,
+    -0.00055510737,
+    -0.0015064455,
+    -0.0060289865,
+    -0.006041957,
+    0.001856935,
+    -0.0092365015,
+    -0.006375948,
+    -0.0035051904,
 ];
 
 fn q_values() -> Vec<f32> {
@@ -65,7 +68,14 @@ fn q_values() -> Vec<f32> {
         vectors,
         image: Some(stack.into_boxed_slice()),
     };
-    weights.net.q_values(&obs, &dev).unwrap()
+    let candle = weights.net.q_values(&obs, &dev).unwrap();
+    let mut net = weights.batch.clone();
+    let q = net.q_values(&[&obs]).unwrap()[0].to_vec();
+    let scale = candle.iter().fold(0.0f32, |m, g| m.max(g.abs()));
+    for (a, b) in q.iter().zip(&candle) {
+        assert!((a - b).abs() <= 1e-4 * scale, "{a} vs candle's {b}");
+    }
+    q
 }
 
 #[cfg_attr(target_arch = "wasm32", wasm_bindgen_test)]
@@ -73,18 +83,8 @@ fn q_values() -> Vec<f32> {
 fn forward_pass_matches_the_native_golden() {
     let q = q_values();
     println!("{q:?}");
-    assert_eq!(q.len(), GOLDEN.len());
-    // Relative to the values' scale: float rounding differs around 1e-7 of it.
-    let scale = GOLDEN.iter().fold(0.0f32, |m, g| m.max(g.abs()));
-    for (i, (&a, &b)) in q.iter().zip(&GOLDEN).enumerate() {
-        assert!(
-            (a - b).abs() <= 1e-4 * scale,
-            "action {i}: {a} vs golden {b}"
-        );
-    }
-    // The greedy action, what the agent acts on, is the same.
-    let argmax = |v: &[f32]| ecodrive_core::network::agent::argmax(v);
-    assert_eq!(argmax(&q), argmax(&GOLDEN));
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&q), bits(&GOLDEN));
 }
 
 /// Bytes that are not a policy are an error with a reason, not an abort.

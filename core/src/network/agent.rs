@@ -7,7 +7,7 @@ use super::batch::BatchNet;
 use super::config::{IMAGE_CHANNELS, IMAGE_SIDE};
 use super::model::QNetwork;
 use super::weights::Weights;
-use crate::agent::action::Action;
+use crate::agent::action::{ACTION_COUNT, Action};
 use crate::agent::hybrid::HybridAgent;
 use crate::agent::obs::{Obs, STACK};
 use crate::agent::source::{ActionSource, BatchSource};
@@ -65,11 +65,11 @@ impl QNetwork {
     }
 }
 
-/// Greedy actions of a Q-network.
+/// Greedy actions of a Q-network, one observation at a time (`simulate`, the page, the
+/// Python bindings) through the inference kernel ([`BatchNet`]).
 #[derive(Debug, Clone)]
 pub struct NetworkSource {
-    net: QNetwork,
-    device: Device,
+    net: BatchNet,
     /// The scaling it was trained with (None: a network made for tests, fed any world's).
     scaling: Option<ObsScaling>,
     /// The decision period it was trained at (None: the world's).
@@ -77,19 +77,26 @@ pub struct NetworkSource {
 }
 
 impl NetworkSource {
-    pub fn new(net: QNetwork, device: Device) -> Self {
+    pub fn new(net: BatchNet) -> Self {
         Self {
             net,
-            device,
             scaling: None,
             every: None,
         }
     }
 }
 
+/// The greedy actions of Q rows.
+fn greedy_rows(q: &[[f32; ACTION_COUNT]]) -> Result<Vec<Action>> {
+    q.iter()
+        .map(|q| Action::try_from_index(argmax(q)))
+        .collect()
+}
+
 impl ActionSource for NetworkSource {
     fn pick(&mut self, obs: &Obs) -> Result<Action> {
-        self.net.greedy(obs, &self.device)
+        let q = self.net.q_values(&[obs])?;
+        Ok(greedy_rows(&q)?[0])
     }
 
     fn uses_camera(&self) -> bool {
@@ -116,11 +123,7 @@ pub struct BatchNetworkSource {
 
 impl BatchSource for BatchNetworkSource {
     fn pick_all(&mut self, obs: &[&Obs]) -> Result<Vec<Action>> {
-        self.net
-            .q_values(obs)?
-            .iter()
-            .map(|q| Action::try_from_index(argmax(q)))
-            .collect()
+        greedy_rows(&self.net.q_values(obs)?)
     }
 
     fn uses_camera(&self) -> bool {
@@ -151,7 +154,7 @@ impl Weights {
         Ok(HybridAgent::new(NetworkSource {
             scaling: Some(self.scaling_for(world)?),
             every: Some(self.manifest.decision_every),
-            ..NetworkSource::new(self.net.clone(), Device::Cpu)
+            ..NetworkSource::new(self.batch.clone())
         }))
     }
 

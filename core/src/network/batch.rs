@@ -1,218 +1,423 @@
-//! The network's forward pass over many observations at once, each row bit for bit what
-//! [`QNetwork::q_values`](super::QNetwork::q_values) gives for that observation alone.
+//! The network's forward pass for inference, over any number of observations at once:
+//! every evaluation, `simulate`, the Python bindings and the page act through it, one
+//! observation or a lockstep batch at a time. Every product is the [`super::kernel`]'s, so
+//! row i of a batch is bit for bit observation i alone, on any machine and in the browser;
+//! candle's composition ([`super::QNetwork`], which the candle learner trains) gives the
+//! same Q-values to float rounding (tested below).
 //!
-//! Why not `QNetwork::forward` on a batch: candle's CPU matmul (the `gemm` crate) picks its
-//! kernel by shape. A single row goes through a dot-product kernel (gemv, or the
-//! "horizontal" kernel while m * n <= 256) that sums in another order than the blocked
-//! kernel a batch of rows gets, so about half the Q rows of a batch differ in their last
-//! bits from the same observations alone, and some greedy actions with them. What is safe:
-//! - the convolutions: a batch of images is one im2col matrix of B * Ho * Wo rows that the
-//!   blocked kernel multiplies either way (a single image already has 361, 64 and 36 rows),
-//!   and each output sums its patch in the same order; the test below and the evaluation's
-//!   lockstep test check it;
-//! - every elementwise step (bias, ReLU, the LSTM's gates, the dueling mean per row).
-//!
-//! So the elementwise steps run on the whole batch, the convolutions one image at a time
-//! with the batch-1 pass's own `gemm` calls into reused buffers ([`ConvStack`]), and every
-//! matmul of a single row (the LSTM's two per step, the dense streams') runs one row at a
-//! time, layer by layer so that a layer's weights stay in cache across the rows.
+//! The layers, each laid out for the kernel once when the weights load:
+//! - the camera stream: the 8x8/4 first convolution is a 2x2/1 convolution over the image
+//!   cut into 4x4-pixel blocks (each block's 192 values contiguous), so its patches are two
+//!   contiguous runs of the blocked image and nothing is unrolled; the other two read their
+//!   patches' kernel rows straight from the HWC activations;
+//! - the LSTM: per step one product of the observation vector and the previous hidden state
+//!   side by side with `[W_ih W_hh]`, biases summed once;
+//! - the two dense streams: their first layers (which read the same features) as one
+//!   product, the camera features and the LSTM's state read in place as one row.
 
-use candle_core::{DType, IndexOp, Tensor};
+use candle_core::Tensor;
 use candle_nn::VarBuilder;
 
-use super::config::{CONV_GEOMETRY, IMAGE_CHANNELS, NetConfig};
-use super::model::dueling;
-use super::unrolled::{ConvStack, times_transposed};
+use super::config::{CONV_GEOMETRY, IMAGE_CHANNELS, IMAGE_SIDE, NetConfig};
+use super::kernel::{self, Activation, Matrix, Pair, Patches, Rows};
 use crate::agent::action::ACTION_COUNT;
 use crate::agent::obs::{Obs, STACK};
 use crate::ego::sensors::OBS_LEN;
 use crate::error::{Error, Result};
 
-/// A dense stream as in the model: hidden ReLU layers and a linear head.
+fn weights_error(e: candle_core::Error) -> Error {
+    Error::Weights(format!("inference network: {e}"))
+}
+
+fn forward_error(e: String) -> Error {
+    Error::Weights(format!("forward pass: {e}"))
+}
+
+/// A tensor's values in row-major order.
+fn values(t: &Tensor) -> Result<Vec<f32>> {
+    t.flatten_all()
+        .and_then(|t| t.to_vec1())
+        .map_err(weights_error)
+}
+
+/// One convolution, its weight as `[out, depth]` rows in its patches' order.
 #[derive(Debug, Clone)]
-struct Stream {
-    hidden: Vec<Dense>,
-    head: Dense,
+struct Conv {
+    weight: Vec<f32>,
+    bias: Vec<f32>,
+    /// Kernel and stride over the layer's input (for the first layer, over the blocks).
+    kernel: usize,
+    stride: usize,
 }
 
-/// The LSTM's parameters (PyTorch's names, as `candle_nn::rnn::lstm` reads them).
+/// Pixels per side of the first convolution's blocks: its stride, which divides its kernel
+/// and the image.
+const BLOCK: usize = CONV_GEOMETRY[0].1;
+const _: () = assert!(CONV_GEOMETRY[0].0.is_multiple_of(BLOCK) && IMAGE_SIDE.is_multiple_of(BLOCK));
+/// Values of one block: BLOCK x BLOCK pixels of every channel, ordered (py, px, c).
+const BLOCK_LEN: usize = BLOCK * BLOCK * IMAGE_CHANNELS;
+/// Blocks per side of the image.
+const BLOCKS: usize = IMAGE_SIDE / BLOCK;
+
+/// The camera stream and the buffers one image's pass reuses.
 #[derive(Debug, Clone)]
-struct Lstm {
-    w_ih: Matrix,
-    w_hh: Matrix,
-    b_ih: Tensor,
-    b_hh: Tensor,
-    hidden: usize,
+struct Convs {
+    layers: Vec<Conv>,
+    /// The image in blocks, as [0, 1] floats.
+    blocks: Vec<f32>,
+    /// Activations between layers (HWC), alternately written.
+    acts: [Vec<f32>; 2],
+    /// Camera bytes as the network reads them.
+    unit: [f32; 256],
 }
 
-/// The network's parameters, read from the same names as [`super::QNetwork::new`], for the
-/// batched forward pass.
-#[derive(Debug, Clone)]
-pub struct BatchNet {
-    /// The camera stream (None: the vector-only variant).
-    convs: Option<ConvStack>,
-    lstm: Lstm,
-    value: Stream,
-    advantage: Stream,
-}
-
-fn forward_error(e: candle_core::Error) -> Error {
-    Error::Weights(format!("batched forward pass: {e}"))
-}
-
-/// A weight matrix `[out, in]` (row-major, as stored) for products one row at a time.
-#[derive(Debug, Clone)]
-struct Matrix {
-    w: Vec<f32>,
-    out: usize,
-    inp: usize,
-}
-
-impl Matrix {
-    fn new(t: &Tensor) -> Result<Self> {
-        let (out, inp) = t.dims2().map_err(forward_error)?;
-        let w = t
-            .flatten_all()
-            .and_then(|t| t.to_vec1())
-            .map_err(forward_error)?;
-        Ok(Self { w, out, inp })
-    }
-
-    /// `x [B, in]` times the transposed matrix, `[B, out]`: for each row the `gemm` call
-    /// candle makes for a `[1, in]` tensor times `W.t()` (same shape, strides, alpha and
-    /// beta, so the same kernel and summation order), without candle's per-op overhead.
-    fn rows(&self, x: &Tensor) -> candle_core::Result<Tensor> {
-        let (b, inp) = x.dims2()?;
-        if inp != self.inp {
-            return Err(candle_core::Error::Msg(format!(
-                "a row of {inp} for a matrix of {} inputs",
-                self.inp
-            )));
+impl Convs {
+    fn new(vb: &VarBuilder, channels: [usize; 3]) -> Result<Self> {
+        let mut layers = Vec::new();
+        let mut in_c = IMAGE_CHANNELS;
+        for (k, (&out_c, &(kernel, stride))) in channels.iter().zip(&CONV_GEOMETRY).enumerate() {
+            let vb = vb.pp(format!("conv{k}"));
+            let w = values(
+                &vb.get((out_c, in_c, kernel, kernel), "weight")
+                    .map_err(weights_error)?,
+            )?;
+            let bias = values(&vb.get(out_c, "bias").map_err(weights_error)?)?;
+            // w[o][c][ky][kx] of the [out, in, k, k] tensor.
+            let at = |o: usize, c: usize, ky: usize, kx: usize| {
+                w[((o * in_c + c) * kernel + ky) * kernel + kx]
+            };
+            let depth = in_c * kernel * kernel;
+            let mut weight = Vec::with_capacity(out_c * depth);
+            if k == 0 {
+                // Over the blocks: kernel rows ty, then tx, then the block's (py, px, c).
+                let taps = kernel / BLOCK;
+                for o in 0..out_c {
+                    for ty in 0..taps {
+                        for tx in 0..taps {
+                            for py in 0..BLOCK {
+                                for px in 0..BLOCK {
+                                    for c in 0..in_c {
+                                        weight.push(at(o, c, ty * BLOCK + py, tx * BLOCK + px));
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+                layers.push(Conv {
+                    weight,
+                    bias,
+                    kernel: taps,
+                    stride: 1,
+                });
+            } else {
+                // Over HWC activations: (ky, kx, c).
+                for o in 0..out_c {
+                    for ky in 0..kernel {
+                        for kx in 0..kernel {
+                            for c in 0..in_c {
+                                weight.push(at(o, c, ky, kx));
+                            }
+                        }
+                    }
+                }
+                layers.push(Conv {
+                    weight,
+                    bias,
+                    kernel,
+                    stride,
+                });
+            }
+            in_c = out_c;
         }
-        let x: Vec<f32> = x.flatten_all()?.to_vec1()?;
-        let mut y = vec![0f32; b * self.out];
-        for (src, dst) in x.chunks_exact(inp).zip(y.chunks_exact_mut(self.out)) {
-            times_transposed(src, 1, &self.w, self.out, dst)?;
-        }
-        Tensor::from_vec(y, (b, self.out), &candle_core::Device::Cpu)
-    }
-}
-
-/// A linear layer one row at a time, the bias added as `Linear::forward` adds it.
-#[derive(Debug, Clone)]
-struct Dense {
-    weight: Matrix,
-    bias: Tensor,
-}
-
-impl Dense {
-    fn new(vb: VarBuilder, inp: usize, out: usize) -> Result<Self> {
-        let layer = candle_nn::linear(inp, out, vb).map_err(forward_error)?;
-        let bias = layer
-            .bias()
-            .cloned()
-            .ok_or_else(|| Error::Weights("a dense layer without bias".into()))?;
         Ok(Self {
-            weight: Matrix::new(layer.weight())?,
-            bias,
+            layers,
+            blocks: vec![0.0; BLOCKS * BLOCKS * BLOCK_LEN],
+            acts: [Vec::new(), Vec::new()],
+            unit: std::array::from_fn(|p| super::agent::pixel_to_unit(p as u8)),
         })
     }
 
-    fn forward(&self, x: &Tensor) -> candle_core::Result<Tensor> {
-        self.weight.rows(x)?.broadcast_add(&self.bias)
+    /// The features of one stacked image (`IMAGE_CHANNELS` planes of `IMAGE_SIDE`^2 bytes)
+    /// into `out`, in HWC order (the model's `flatten_from(1)` of its NHWC output).
+    fn features(&mut self, image: &[u8], out: &mut [f32]) -> Result<()> {
+        let plane = IMAGE_SIDE * IMAGE_SIDE;
+        if image.len() != plane * IMAGE_CHANNELS {
+            return Err(forward_error(format!(
+                "a camera stack of {} bytes, not {}",
+                image.len(),
+                plane * IMAGE_CHANNELS
+            )));
+        }
+        // Block by block, each pixel's channels gathered from the planes: contiguous writes.
+        let mut pixels = self.blocks.chunks_exact_mut(IMAGE_CHANNELS);
+        for by in 0..BLOCKS {
+            for bx in 0..BLOCKS {
+                for py in 0..BLOCK {
+                    let row = (by * BLOCK + py) * IMAGE_SIDE + bx * BLOCK;
+                    for at in row..row + BLOCK {
+                        let Some(dst) = pixels.next() else { break };
+                        for (c, v) in dst.iter_mut().enumerate() {
+                            *v = self.unit[usize::from(image[c * plane + at])];
+                        }
+                    }
+                }
+            }
+        }
+        let (mut side, mut channels) = (BLOCKS, BLOCK_LEN);
+        let last = self.layers.len() - 1;
+        for (i, layer) in self.layers.iter().enumerate() {
+            let [a, b] = &mut self.acts;
+            let (src, dst): (&[f32], &mut Vec<f32>) = match i {
+                0 => (&self.blocks, a),
+                _ if i % 2 == 1 => (&a[..], b),
+                _ => (&b[..], a),
+            };
+            let patches = Patches {
+                image: src,
+                side,
+                channels,
+                kernel: layer.kernel,
+                stride: layer.stride,
+            };
+            let len = patches.count() * layer.bias.len();
+            let dst: &mut [f32] = if i == last {
+                &mut *out
+            } else {
+                dst.resize(len, 0.0);
+                dst
+            };
+            kernel::linear(&patches, &layer.weight, &layer.bias, Activation::Relu, dst)
+                .map_err(forward_error)?;
+            side = patches.out();
+            channels = layer.bias.len();
+        }
+        Ok(())
     }
 }
 
-impl Stream {
-    fn new(vb: VarBuilder, input: usize, widths: &[usize], out: usize) -> Result<Self> {
-        let mut hidden = Vec::with_capacity(widths.len());
-        let mut i = input;
-        for (k, &w) in widths.iter().enumerate() {
-            hidden.push(Dense::new(vb.pp(format!("fc{k}")), i, w)?);
-            i = w;
-        }
-        let head = Dense::new(vb.pp("head"), i, out)?;
-        Ok(Self { hidden, head })
+/// The LSTM: `[W_ih W_hh]` rows (one per gate unit, PyTorch's gate order i, f, g, o) and
+/// the two biases summed.
+#[derive(Debug, Clone)]
+struct Lstm {
+    weight: Vec<f32>,
+    bias: Vec<f32>,
+    hidden: usize,
+}
+
+/// Step `step` of the LSTM's input: the observations' vectors then their hidden states.
+struct StepRows<'a> {
+    obs: &'a [&'a Obs],
+    step: usize,
+    h: Matrix<'a>,
+}
+
+impl Rows for StepRows<'_> {
+    fn count(&self) -> usize {
+        self.obs.len()
     }
 
-    fn forward(&self, x: &Tensor) -> candle_core::Result<Tensor> {
-        let mut x = x.clone();
-        for l in &self.hidden {
-            x = l.forward(&x)?.relu()?;
+    fn segments(&self) -> usize {
+        2
+    }
+
+    #[inline(always)]
+    fn segment(&self, r: usize, s: usize) -> &[f32] {
+        match s {
+            0 => &self.obs[r].vectors[self.step],
+            _ => self.h.segment(r, 0),
         }
-        self.head.forward(&x)
     }
 }
 
 impl Lstm {
-    fn new(vb: VarBuilder, hidden: usize) -> Result<Self> {
+    fn new(vb: &VarBuilder, hidden: usize) -> Result<Self> {
         // The tensors `candle_nn::rnn::lstm` reads (a single forward layer).
-        let get = |shape: (usize, usize), name: &str| vb.get(shape, name).map_err(forward_error);
-        let bias = |name: &str| vb.get(4 * hidden, name).map_err(forward_error);
+        let vb = vb.pp("lstm");
+        let get = |shape: (usize, usize), name: &str| {
+            values(&vb.get(shape, name).map_err(weights_error)?)
+        };
+        let bias = |name: &str| values(&vb.get(4 * hidden, name).map_err(weights_error)?);
+        let (w_ih, w_hh) = (
+            get((4 * hidden, OBS_LEN), "weight_ih_l0")?,
+            get((4 * hidden, hidden), "weight_hh_l0")?,
+        );
+        let weight = w_ih
+            .chunks_exact(OBS_LEN)
+            .zip(w_hh.chunks_exact(hidden))
+            .flat_map(|(a, b)| a.iter().chain(b).copied())
+            .collect();
+        let bias = bias("bias_ih_l0")?
+            .iter()
+            .zip(bias("bias_hh_l0")?)
+            .map(|(a, b)| a + b)
+            .collect();
         Ok(Self {
-            w_ih: Matrix::new(&get((4 * hidden, OBS_LEN), "weight_ih_l0")?)?,
-            w_hh: Matrix::new(&get((4 * hidden, hidden), "weight_hh_l0")?)?,
-            b_ih: bias("bias_ih_l0")?,
-            b_hh: bias("bias_hh_l0")?,
+            weight,
+            bias,
             hidden,
         })
     }
 
-    /// The last hidden state after the sequence `x [B, STACK, OBS_LEN]`: candle's
-    /// `LSTM::step`, term for term, with its two matmuls one row at a time.
-    fn last_h(&self, x: &Tensor) -> candle_core::Result<Tensor> {
-        let b = x.dim(0)?;
-        let zeros = Tensor::zeros((b, self.hidden), DType::F32, x.device())?;
-        let (mut h, mut c) = (zeros.clone(), zeros);
-        for s in 0..STACK {
-            let input = x.i((.., s, ..))?.contiguous()?;
-            let w_ih = self.w_ih.rows(&input)?.broadcast_add(&self.b_ih)?;
-            let w_hh = self.w_hh.rows(&h)?.broadcast_add(&self.b_hh)?;
-            let chunks = (&w_ih + &w_hh)?.chunk(4, 1)?;
-            let in_gate = candle_nn::ops::sigmoid(&chunks[0])?;
-            let forget_gate = candle_nn::ops::sigmoid(&chunks[1])?;
-            let cell_gate = chunks[2].tanh()?;
-            let out_gate = candle_nn::ops::sigmoid(&chunks[3])?;
-            c = ((forget_gate * &c)? + (in_gate * cell_gate)?)?;
-            h = (out_gate * c.tanh()?)?;
+    /// The hidden state `[B, hidden]` after the observations' vector sequences.
+    fn last_h(&self, obs: &[&Obs]) -> Result<Vec<f32>> {
+        let (b, n) = (obs.len(), self.hidden);
+        let (mut h, mut c) = (vec![0f32; b * n], vec![0f32; b * n]);
+        let mut gates = vec![0f32; b * 4 * n];
+        for step in 0..STACK {
+            let rows = StepRows {
+                obs,
+                step,
+                h: Matrix::new(&h, n),
+            };
+            kernel::linear(
+                &rows,
+                &self.weight,
+                &self.bias,
+                Activation::None,
+                &mut gates,
+            )
+            .map_err(forward_error)?;
+            kernel::lstm_cells(&gates, &mut h, &mut c, n);
         }
         Ok(h)
     }
+}
+
+/// A linear layer: `[out, in]` weight rows and bias.
+#[derive(Debug, Clone)]
+struct Dense {
+    weight: Vec<f32>,
+    bias: Vec<f32>,
+}
+
+impl Dense {
+    fn new(vb: VarBuilder, inp: usize, out: usize) -> Result<Self> {
+        Ok(Self {
+            weight: values(&vb.get((out, inp), "weight").map_err(weights_error)?)?,
+            bias: values(&vb.get(out, "bias").map_err(weights_error)?)?,
+        })
+    }
+
+    fn outputs(&self) -> usize {
+        self.bias.len()
+    }
+
+    fn forward(&self, x: &impl Rows, act: Activation) -> Result<Vec<f32>> {
+        let mut y = vec![0f32; x.count() * self.outputs()];
+        kernel::linear(x, &self.weight, &self.bias, act, &mut y).map_err(forward_error)?;
+        Ok(y)
+    }
+}
+
+/// The two dense streams (V and A): their first layers, which read the same features, as
+/// one layer of both layers' rows; then each stream's own layers.
+#[derive(Debug, Clone)]
+struct Streams {
+    first: Dense,
+    /// Outputs of the value stream's first layer (the first of `first`'s).
+    value_width: usize,
+    /// Whether the first layers are hidden ones (ReLU) rather than the heads.
+    first_hidden: bool,
+    value: Vec<Dense>,
+    advantage: Vec<Dense>,
+}
+
+impl Streams {
+    fn new(vb: &VarBuilder, cfg: &NetConfig) -> Result<Self> {
+        let stream = |name: &str, out: usize| -> Result<Vec<Dense>> {
+            let vb = vb.pp(name);
+            let mut layers = Vec::new();
+            let mut i = cfg.features();
+            for (k, &w) in cfg.dense.iter().enumerate() {
+                layers.push(Dense::new(vb.pp(format!("fc{k}")), i, w)?);
+                i = w;
+            }
+            layers.push(Dense::new(vb.pp("head"), i, out)?);
+            Ok(layers)
+        };
+        let (mut value, mut advantage) = (stream("value", 1)?, stream("advantage", ACTION_COUNT)?);
+        let (v, a) = (value.remove(0), advantage.remove(0));
+        let value_width = v.outputs();
+        let first = Dense {
+            weight: [v.weight, a.weight].concat(),
+            bias: [v.bias, a.bias].concat(),
+        };
+        Ok(Self {
+            first,
+            value_width,
+            first_hidden: !cfg.dense.is_empty(),
+            value,
+            advantage,
+        })
+    }
+
+    /// Q `[B, ACTIONS]` = V + A - mean(A) from the features' rows.
+    fn q(&self, features: &impl Rows) -> Result<Vec<[f32; ACTION_COUNT]>> {
+        let act = |hidden: bool| {
+            if hidden {
+                Activation::Relu
+            } else {
+                Activation::None
+            }
+        };
+        let both = self.first.forward(features, act(self.first_hidden))?;
+        let width = self.first.outputs();
+        let rest = |layers: &[Dense], offset: usize, len: usize| -> Result<Vec<f32>> {
+            let (mut x, mut len): (Option<Vec<f32>>, usize) = (None, len);
+            for (k, l) in layers.iter().enumerate() {
+                let rows = match &x {
+                    Some(x) => Matrix::new(x, len),
+                    None => Matrix {
+                        data: &both,
+                        stride: width,
+                        offset,
+                        len,
+                    },
+                };
+                x = Some(l.forward(&rows, act(k + 1 < layers.len()))?);
+                len = l.outputs();
+            }
+            // No layers after the first: its outputs are the stream's.
+            Ok(x.unwrap_or_else(|| {
+                both.chunks_exact(width)
+                    .flat_map(|r| r[offset..offset + len].iter().copied())
+                    .collect()
+            }))
+        };
+        let v = rest(&self.value, 0, self.value_width)?;
+        let a = rest(&self.advantage, self.value_width, width - self.value_width)?;
+        Ok(v.iter()
+            .zip(a.chunks_exact(ACTION_COUNT))
+            .map(|(&v, a)| {
+                let mean = a.iter().sum::<f32>() / ACTION_COUNT as f32;
+                std::array::from_fn(|k| (a[k] - mean) + v)
+            })
+            .collect())
+    }
+}
+
+/// The network's parameters, laid out for the kernel, and the camera stream's buffers.
+#[derive(Debug, Clone)]
+pub struct BatchNet {
+    /// The camera stream (None: the vector-only variant).
+    convs: Option<Convs>,
+    /// Length of one image's camera features.
+    image_features: usize,
+    lstm: Lstm,
+    streams: Streams,
 }
 
 impl BatchNet {
     /// Reads the parameters of a network of shape `cfg` (the names [`super::QNetwork::new`]
     /// reads).
     pub fn new(cfg: &NetConfig, vb: VarBuilder) -> Result<Self> {
-        let convs = match cfg.conv {
-            Some(channels) => {
-                // The tensors `conv::Conv::new` reads.
-                let mut layers = Vec::new();
-                let mut in_c = IMAGE_CHANNELS;
-                for (k, (&out_c, &(kernel, stride))) in
-                    channels.iter().zip(&CONV_GEOMETRY).enumerate()
-                {
-                    let vb = vb.pp(format!("conv{k}"));
-                    let weight = vb.get((out_c, in_c, kernel, kernel), "weight");
-                    let bias = vb.get(out_c, "bias");
-                    layers.push((
-                        weight.map_err(forward_error)?,
-                        bias.map_err(forward_error)?,
-                        stride,
-                    ));
-                    in_c = out_c;
-                }
-                let layers: Vec<_> = layers.iter().map(|(w, b, s)| (w, b, *s)).collect();
-                Some(ConvStack::new(&layers).map_err(forward_error)?)
-            }
-            None => None,
-        };
-        let features = cfg.features();
+        cfg.validate()?;
         Ok(Self {
-            convs,
-            lstm: Lstm::new(vb.pp("lstm"), cfg.lstm)?,
-            value: Stream::new(vb.pp("value"), features, &cfg.dense, 1)?,
-            advantage: Stream::new(vb.pp("advantage"), features, &cfg.dense, ACTION_COUNT)?,
+            convs: cfg.conv.map(|c| Convs::new(&vb, c)).transpose()?,
+            image_features: cfg.image_features(),
+            lstm: Lstm::new(&vb, cfg.lstm)?,
+            streams: Streams::new(&vb, cfg)?,
         })
     }
 
@@ -220,58 +425,37 @@ impl BatchNet {
         self.convs.is_some()
     }
 
-    /// The camera features `[B, F]` of the observations' stacks, one image at a time.
-    fn image_features(convs: &mut ConvStack, obs: &[&Obs]) -> candle_core::Result<Tensor> {
-        let len = convs.features_len();
+    /// Q-values of each observation, row i bit for bit those of `obs[i]` alone. Mutable
+    /// for the camera stream's buffers, which live as long as the network.
+    pub fn q_values(&mut self, obs: &[&Obs]) -> Result<Vec<[f32; ACTION_COUNT]>> {
+        if obs.is_empty() {
+            return Ok(Vec::new());
+        }
+        let h = self.lstm.last_h(obs)?;
+        let h = Matrix::new(&h, self.lstm.hidden);
+        let Some(convs) = &mut self.convs else {
+            return self.streams.q(&h);
+        };
+        let len = self.image_features;
         let mut features = vec![0f32; obs.len() * len];
         for (o, dst) in obs.iter().zip(features.chunks_exact_mut(len)) {
             let image = o.image.as_deref().ok_or_else(|| {
-                candle_core::Error::Msg(
+                Error::Weights(
                     "the network reads the camera but an observation has no image".into(),
                 )
             })?;
             convs.features(image, dst)?;
         }
-        Tensor::from_vec(features, (obs.len(), len), &candle_core::Device::Cpu)
-    }
-
-    fn forward(&mut self, obs: &[&Obs]) -> candle_core::Result<Tensor> {
-        let vectors: Vec<f32> = obs.iter().flat_map(|o| o.vector_flat()).collect();
-        let vectors = Tensor::from_vec(
-            vectors,
-            (obs.len(), STACK, OBS_LEN),
-            &candle_core::Device::Cpu,
-        )?;
-        let mut features = self.lstm.last_h(&vectors)?;
-        if let Some(convs) = &mut self.convs {
-            features = Tensor::cat(&[&Self::image_features(convs, obs)?, &features], 1)?;
-        }
-        dueling(
-            &self.value.forward(&features)?,
-            &self.advantage.forward(&features)?,
-        )
-    }
-
-    /// Q-values of each observation, row i bit for bit `QNetwork::q_values(obs[i])`.
-    /// Mutable for the convolutions' buffers, which live as long as the network.
-    pub fn q_values(&mut self, obs: &[&Obs]) -> Result<Vec<[f32; ACTION_COUNT]>> {
-        if obs.is_empty() {
-            return Ok(Vec::new());
-        }
-        let q = self.forward(obs).map_err(forward_error)?;
-        let rows: Vec<Vec<f32>> = q.to_vec2().map_err(forward_error)?;
-        rows.into_iter()
-            .map(|r| {
-                <[f32; ACTION_COUNT]>::try_from(r)
-                    .map_err(|_| Error::Weights("batched forward pass: not 13 Q-values".into()))
-            })
-            .collect()
+        self.streams.q(&Pair {
+            a: Matrix::new(&features, len),
+            b: h,
+        })
     }
 }
 
 #[cfg(test)]
 mod tests {
-    use candle_core::Device;
+    use candle_core::{DType, Device};
     use candle_nn::VarBuilder;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
@@ -279,7 +463,7 @@ mod tests {
     use super::*;
     use crate::agent::obs::IMAGE_LEN;
     use crate::network::QNetwork;
-    use crate::network::config::Preset;
+    use crate::network::config::{NetConfig, Preset};
 
     fn observations(n: usize, camera: bool, seed: u64) -> Vec<Obs> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -291,6 +475,10 @@ mod tests {
                 image: camera.then(|| (0..IMAGE_LEN).map(|_| rng.random::<u8>()).collect()),
             })
             .collect()
+    }
+
+    fn bits(r: &[f32]) -> Vec<u32> {
+        r.iter().map(|x| x.to_bits()).collect()
     }
 
     /// Every row of every batch size equals the observation's forward pass alone, bit for
@@ -306,22 +494,62 @@ mod tests {
                 BatchNet::new(&cfg, VarBuilder::from_varmap(&map, DType::F32, &dev)).unwrap();
             assert_eq!(batch.uses_camera(), net.uses_camera());
             let obs = observations(40, net.uses_camera(), seed);
-            let alone: Vec<Vec<f32>> = obs.iter().map(|o| net.q_values(o, &dev).unwrap()).collect();
+            let alone: Vec<Vec<u32>> = obs
+                .iter()
+                .map(|o| bits(&batch.q_values(&[o]).unwrap()[0]))
+                .collect();
             let mut start = 0;
             for size in [1, 2, 3, 5, 8, 9, 12] {
                 let group: Vec<&Obs> = obs[start..start + size].iter().collect();
                 let q = batch.q_values(&group).unwrap();
                 for (i, row) in q.iter().enumerate() {
-                    let bits = |r: &[f32]| r.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                     assert_eq!(
                         bits(row),
-                        bits(&alone[start + i]),
+                        alone[start + i],
                         "{preset:?}: row {i} of a batch of {size}"
                     );
                 }
                 start += size;
             }
             assert_eq!(start, obs.len());
+        }
+    }
+
+    /// The kernel's forward pass is candle's composition (the network's definition, which
+    /// the candle learner trains) to float rounding, for every preset's shape and a
+    /// network with no hidden dense layer and odd channel counts.
+    #[test]
+    fn the_forward_pass_is_candles_to_float_rounding() {
+        let dev = Device::Cpu;
+        let odd = NetConfig {
+            conv: Some([3, 5, 7]),
+            lstm: 9,
+            dense: vec![],
+        };
+        let shapes = [
+            Preset::Cpu.net(),
+            Preset::Smoke.net(),
+            Preset::Vector.net(),
+            Preset::Paper.net(),
+            odd,
+        ];
+        for (k, cfg) in shapes.into_iter().enumerate() {
+            let seed = 11 + k as u64;
+            let (net, map) = QNetwork::init(&cfg, seed, &dev).unwrap();
+            let mut batch =
+                BatchNet::new(&cfg, VarBuilder::from_varmap(&map, DType::F32, &dev)).unwrap();
+            let obs = observations(3, net.uses_camera(), seed);
+            let refs: Vec<&Obs> = obs.iter().collect();
+            for (o, fast) in obs.iter().zip(batch.q_values(&refs).unwrap()) {
+                let want = net.q_values(o, &dev).unwrap();
+                let scale = want.iter().fold(1e-3f32, |m, q| m.max(q.abs()));
+                for (a, (f, w)) in fast.iter().zip(&want).enumerate() {
+                    assert!(
+                        (f - w).abs() <= 2e-5 * scale,
+                        "{cfg:?} action {a}: {f} vs candle's {w}"
+                    );
+                }
+            }
         }
     }
 

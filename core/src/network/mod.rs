@@ -7,8 +7,8 @@ pub mod agent;
 pub mod batch;
 pub mod config;
 pub mod conv;
+pub mod kernel;
 pub mod model;
-mod unrolled;
 pub mod weights;
 
 pub use agent::{BatchNetworkSource, NetworkSource};
