@@ -3,7 +3,8 @@
 
 use std::borrow::Cow;
 use std::collections::HashMap;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::time::Instant;
 
 use anyhow::{Context, Result};
 use ecodrive_core::agent::lockstep::run_lockstep_fed;
@@ -177,8 +178,20 @@ fn warm_up_groups(jobs: &[Job]) -> Vec<Vec<usize>> {
     groups
 }
 
-/// A progress bar over `runs` runs on stderr (hidden when stderr is not a terminal).
-pub fn progress_bar(runs: usize) -> Result<ProgressBar> {
+/// Runs done out of a total: a progress bar on stderr, or, without a terminal (`nohup ...
+/// > log`, CI), where the bar hides itself, a line on stderr at every twentieth of the runs
+/// (at most one per 10 s, so short evaluations stay quiet) with the rate and the time left.
+pub struct Progress {
+    bar: ProgressBar,
+    total: u64,
+    done: AtomicU64,
+    started: Instant,
+    /// When the last line was printed, ms after `started`.
+    printed_ms: AtomicU64,
+}
+
+/// The progress of `runs` runs.
+pub fn progress_bar(runs: usize) -> Result<Progress> {
     let bar = ProgressBar::new(runs as u64);
     bar.set_style(
         ProgressStyle::with_template(
@@ -189,7 +202,46 @@ pub fn progress_bar(runs: usize) -> Result<ProgressBar> {
         })
         .progress_chars("=> "),
     );
-    Ok(bar)
+    Ok(Progress {
+        bar,
+        total: runs as u64,
+        done: AtomicU64::new(0),
+        started: Instant::now(),
+        printed_ms: AtomicU64::new(0),
+    })
+}
+
+impl Progress {
+    /// One more run done.
+    pub fn inc(&self) {
+        self.bar.inc(1);
+        let n = self.done.fetch_add(1, Ordering::Relaxed) + 1;
+        let twentieth = |k: u64| k * 20 / self.total.max(1);
+        if !self.bar.is_hidden() || twentieth(n) == twentieth(n - 1) {
+            return;
+        }
+        let ms = self.started.elapsed().as_millis() as u64;
+        let last = self.printed_ms.load(Ordering::Relaxed);
+        let other_thread_printed = || {
+            self.printed_ms
+                .compare_exchange(last, ms, Ordering::Relaxed, Ordering::Relaxed)
+                .is_err()
+        };
+        if ms < last + 10_000 || other_thread_printed() {
+            return;
+        }
+        let secs = ms as f64 / 1000.0;
+        let rate = n as f64 / secs.max(1e-9);
+        let left = (self.total - n.min(self.total)) as f64 / rate.max(1e-9);
+        eprintln!(
+            "{n}/{} runs in {secs:.0} s ({rate:.1} runs/s, about {left:.0} s left)",
+            self.total
+        );
+    }
+
+    pub fn finish(&self) {
+        self.bar.finish();
+    }
 }
 
 /// `hrl` runs stepped together by default: their decisions at the same physics step go
@@ -233,7 +285,7 @@ pub fn run_all(cfg: &WorldConfig, jobs: &[Job], lockstep: usize) -> Result<Vec<R
                     .map(|&i| {
                         let policy = drivers.make(jobs[i].policy, &cfg)?;
                         let (record, _) = finish(world.clone(), &jobs[i], policy, |_| {})?;
-                        bar.inc(1);
+                        bar.inc();
                         Ok((i, record))
                     })
                     .collect()
@@ -265,7 +317,7 @@ struct Queue<'a> {
     jobs: &'a [Job],
     groups: &'a [Vec<usize>],
     drivers: &'a Drivers,
-    bar: &'a ProgressBar,
+    bar: &'a Progress,
     next: AtomicUsize,
     /// A thread failed: the others stop taking groups.
     failed: AtomicBool,
@@ -305,14 +357,14 @@ impl Queue<'_> {
                         }
                         let policy = self.drivers.make(job.policy, &cfg)?;
                         let (record, _) = finish(world.clone(), job, policy, |_| {})?;
-                        self.bar.inc(1);
+                        self.bar.inc();
                         alone.push((i, record));
                     }
                 }
                 Ok(pending.pop())
             },
             |i, world| {
-                self.bar.inc(1);
+                self.bar.inc();
                 together.push((i, record(&jobs[i], "hrl", &world)?));
                 Ok(())
             },

@@ -170,7 +170,7 @@ fn run_points(
                 .ego_run()
                 .map(|run| run.metrics())
                 .with_context(|| format!("{scenario} seed {seed}: the ego never entered"))?;
-            bar.inc(1);
+            bar.inc();
             Ok(metrics)
         })
         .collect::<Result<Vec<_>>>();
