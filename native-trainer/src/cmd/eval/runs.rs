@@ -178,9 +178,9 @@ fn warm_up_groups(jobs: &[Job]) -> Vec<Vec<usize>> {
     groups
 }
 
-/// Runs done out of a total: a progress bar on stderr, or, without a terminal (`nohup ...
-/// > log`, CI), where the bar hides itself, a line on stderr at every twentieth of the runs
-/// (at most one per 10 s, so short evaluations stay quiet) with the rate and the time left.
+/// Runs done out of a total: a progress bar on stderr, or, without a terminal (nohup into a
+/// log, CI), where the bar hides itself, a line on stderr at every twentieth of the runs (at
+/// most one per 10 s, so short evaluations stay quiet) with the rate and the time left.
 pub struct Progress {
     bar: ProgressBar,
     total: u64,
