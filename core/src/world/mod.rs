@@ -256,10 +256,12 @@ impl World {
     pub fn step(&mut self, cmd: &EgoCommand) {
         let t = self.time();
         self.spawn_ego();
-        self.spawn_arrivals(t);
-        // The ego's change starts before the background's decisions, which then see it in
-        // its new lane: otherwise a car beside it could take the same lane in the same step.
+        // The ego's change starts before arrivals are placed and before the background's
+        // decisions, which then see it in its new lane: otherwise an arrival could appear
+        // beside it at x = 0 (traffic seed 20144), or a car beside it take the same lane, in
+        // the same step.
         self.start_ego_lane_change(cmd);
+        self.spawn_arrivals(t);
         if self.step.is_multiple_of(STEPS_PER_SECOND) {
             self.lane_change_decisions(self.step / STEPS_PER_SECOND);
         }
