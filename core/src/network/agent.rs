@@ -96,7 +96,10 @@ fn greedy_rows(q: &[[f32; ACTION_COUNT]]) -> Result<Vec<Action>> {
 impl ActionSource for NetworkSource {
     fn pick(&mut self, obs: &Obs) -> Result<Action> {
         let q = self.net.q_values(&[obs])?;
-        Ok(greedy_rows(&q)?[0])
+        greedy_rows(&q)?
+            .first()
+            .copied()
+            .ok_or_else(|| Error::Weights("forward pass: no Q-values".into()))
     }
 
     fn uses_camera(&self) -> bool {
