@@ -317,8 +317,6 @@ struct Streams {
     first: Dense,
     /// Outputs of the value stream's first layer (the first of `first`'s).
     value_width: usize,
-    /// Whether the first layers are hidden ones (ReLU) rather than the heads.
-    first_hidden: bool,
     value: Vec<Dense>,
     advantage: Vec<Dense>,
 }
@@ -346,7 +344,6 @@ impl Streams {
         Ok(Self {
             first,
             value_width,
-            first_hidden: !cfg.dense.is_empty(),
             value,
             advantage,
         })
@@ -361,7 +358,8 @@ impl Streams {
                 Activation::None
             }
         };
-        let both = self.first.forward(features, act(self.first_hidden))?;
+        // The first layers are hidden ones (ReLU) unless they were the heads.
+        let both = self.first.forward(features, act(!self.value.is_empty()))?;
         let width = self.first.outputs();
         let rest = |layers: &[Dense], offset: usize, len: usize| -> Result<Vec<f32>> {
             let (mut x, mut len): (Option<Vec<f32>>, usize) = (None, len);
