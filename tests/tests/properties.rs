@@ -1,17 +1,19 @@
 //! Property tests of the world's invariants over random configurations and seeds: demand
-//! per lane, type mix, warm-up, with or without the IDM ego at a random entry. After every
-//! step: no overlap created by an arrival or by a lane change, every speed in [0, limit],
-//! the vehicles sorted front-most first, every red-light entry counted, the ego's energy
-//! finite. Few cases, so that the suite stays fast; failures shrink to a small config.
+//! per lane, type mix, warm-up, with or without the IDM ego at a random entry, which asks
+//! for lane changes at random as a learned policy may. After every step: no overlap created
+//! by an arrival or by a background lane change (the ego's own changes are blind in the
+//! world, the agent's rules judge them), every speed in [0, limit], the vehicles sorted
+//! front-most first, every red-light entry counted, the ego's energy finite. Few cases, so
+//! that the suite stays fast; failures shrink to a small config.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 use ecodrive_core::baselines::IdmPolicy;
-use ecodrive_core::policy::step_with;
-use ecodrive_core::world::{Phase, Vehicle, World};
+use ecodrive_core::policy::{Policy, step_with};
+use ecodrive_core::world::{EgoCommand, Kind, Phase, Side, Vehicle, World};
 use ecodrive_core::{Scenario, WorldConfig};
 use proptest::prelude::*;
-use rand::SeedableRng;
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// Simulated seconds per case after the warm-up.
@@ -23,6 +25,8 @@ struct Case {
     type_mix: [f64; 5],
     warmup: f64,
     entry: Option<(f64, f64)>,
+    /// The chance per physics step that the ego asks for a lane change.
+    change_rate: f64,
     seed: u64,
 }
 
@@ -32,9 +36,10 @@ fn cases() -> impl Strategy<Value = Case> {
         prop::array::uniform5(0.0..1.0f64),
         0..90u32,
         prop::option::of((0.0..64.0f64, 10.0..50.0f64)),
+        0.0..1.0f64,
         any::<u64>(),
     )
-        .prop_map(|(demand, mut type_mix, warmup, entry, seed)| {
+        .prop_map(|(demand, mut type_mix, warmup, entry, change_rate, seed)| {
             // At least one type can arrive.
             type_mix[seed as usize % 5] += 0.1;
             Case {
@@ -43,9 +48,35 @@ fn cases() -> impl Strategy<Value = Case> {
                 // Whole seconds: the warm-up must be a whole number of physics steps.
                 warmup: f64::from(warmup),
                 entry,
+                change_rate,
                 seed,
             }
         })
+}
+
+/// IDM's acceleration, and a lane change to a random side at random steps.
+struct Changer {
+    idm: IdmPolicy,
+    rate: f64,
+    rng: ChaCha8Rng,
+}
+
+impl Policy for Changer {
+    fn name(&self) -> &'static str {
+        "changer"
+    }
+
+    fn act(&mut self, world: &World) -> ecodrive_core::Result<EgoCommand> {
+        let mut cmd = self.idm.act(world)?;
+        if self.rng.random::<f64>() < self.rate {
+            cmd.lane_change = Some(if self.rng.random() {
+                Side::Left
+            } else {
+                Side::Right
+            });
+        }
+        Ok(cmd)
+    }
 }
 
 /// True when `a` and `b` share a lane (either occupies both lanes during a change) and
@@ -63,15 +94,21 @@ fn check(case: &Case) -> Result<(), TestCaseError> {
     let entry = case.entry.map(|(c, s)| Scenario::new(c, s).entry());
     let mut world = World::new(&cfg, entry, &mut ChaCha8Rng::seed_from_u64(case.seed))
         .map_err(|e| TestCaseError::fail(e.to_string()))?;
-    let mut driver = IdmPolicy::new();
+    let mut driver = Changer {
+        idm: IdmPolicy::new(),
+        rate: case.change_rate,
+        rng: ChaCha8Rng::seed_from_u64(case.seed ^ 0x5eed),
+    };
     let (len, stop, limit) = (
         cfg.road.vehicle_length,
         cfg.road.stop_line,
         cfg.road.speed_limit,
     );
     let steps = ((case.warmup + AFTER_ENTRY_S) / ecodrive_core::world::DT) as usize;
-    // Per id: (x, changing lanes) at the end of the last step.
+    // Per id: (x, changing lanes) at the end of the last step, and the pairs of ids that
+    // overlapped then (an ego's blind change may have made them).
     let mut before: HashMap<u32, (f64, bool)> = HashMap::new();
+    let mut overlapping: HashSet<(u32, u32)> = HashSet::new();
     for _ in 0..steps {
         let red_before = world.red_light_entries();
         step_with(&mut world, &mut driver).unwrap();
@@ -86,9 +123,15 @@ fn check(case: &Case) -> Result<(), TestCaseError> {
                 prop_assert!(vs[i - 1].x >= v.x, "not sorted at {i}");
             }
             let new = !before.contains_key(&v.id);
-            let started_change = before.get(&v.id).is_some_and(|b| !b.1) && v.target.is_some();
+            let started_change = v.kind != Kind::Ego
+                && before.get(&v.id).is_some_and(|b| !b.1)
+                && v.target.is_some();
             if new || started_change {
-                let hit = vs.iter().find(|o| o.id != v.id && overlap(v, o, len));
+                let hit = vs.iter().find(|o| {
+                    o.id != v.id
+                        && overlap(v, o, len)
+                        && !overlapping.contains(&(v.id.min(o.id), v.id.max(o.id)))
+                });
                 prop_assert!(
                     hit.is_none(),
                     "{} created an overlap: {v:?} with {hit:?}",
@@ -108,12 +151,18 @@ fn check(case: &Case) -> Result<(), TestCaseError> {
             .iter()
             .map(|v| (v.id, (v.x, v.target.is_some())))
             .collect();
+        overlapping = vs
+            .iter()
+            .flat_map(|a| vs.iter().map(move |b| (a, b)))
+            .filter(|(a, b)| a.id < b.id && (overlap(a, b, len) || overlap(b, a, len)))
+            .map(|(a, b)| (a.id, b.id))
+            .collect();
     }
     Ok(())
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(32))]
+    #![proptest_config(ProptestConfig::with_cases(128))]
 
     #[test]
     fn the_world_keeps_its_invariants(case in cases()) {
