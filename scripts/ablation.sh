@@ -1,8 +1,10 @@
 #!/bin/bash
 # Issue 12's ablation: every row a `vector` policy trained from seed 1 with one change to
 # the base recipe, then evaluated on one fixed evaluation (30 scenarios x traffic seeds
-# 1..5, IDM and Graph on the same runs). Usage: scripts/ablation.sh [BIN] [OUT] [JOBS]
-# (JOBS trainings at once, each on one thread). Rows already trained are skipped.
+# 1..5, IDM and Graph on the same runs). Usage: scripts/ablation.sh [BIN] [OUT] [JOBS] [ROWS]
+# (JOBS trainings at once, each on one thread; ROWS a file of `name|train arguments` lines
+# instead of the fifth session's rows below, e.g. scripts/ablation-velocity-offset.rows).
+# Rows already trained are skipped.
 set -euo pipefail
 bin=${1:-./target/release/ecodrive}
 out=${2:-runs/ablation}
@@ -19,6 +21,9 @@ rows=(
   "uniform-replay|$base --set alpha=0"
   "hold-0.24s-n-step-5|$base --set decision_every=12,n_step=5"
 )
+if [ -n "${4:-}" ]; then
+  mapfile -t rows < <(grep -v '^#' "$4" | grep .)
+fi
 mkdir -p "$out"
 train() {
   local name=$1 args=$2

@@ -84,6 +84,14 @@ impl EnvConfig {
         if !(debt.is_finite() && (0.0..=1.0).contains(&debt)) {
             return Err(Error::range("env.weights.exit_debt", debt, "[0, 1]"));
         }
+        let offset = self.weights.velocity_offset;
+        if !(offset.is_finite() && (0.0..=1.0).contains(&offset)) {
+            return Err(Error::range(
+                "env.weights.velocity_offset",
+                offset,
+                "[0, 1]",
+            ));
+        }
         Ok(world)
     }
 }

@@ -28,6 +28,13 @@ pub struct RewardWeights {
     /// the paper's reward, which stops counting at the exit and so pays a policy for
     /// leaving slowly; 1 charges the whole debt, as if the trip went on to the limit.
     pub exit_debt: f64,
+    /// What the velocity term subtracts from v / v_limit each decision, 0..=1. 0 is the
+    /// paper's term, which is positive, so every decision spent in the area earns it and
+    /// the exit (a terminal state, no bootstrap) forfeits the stream a discounted return
+    /// still expects: the agent is paid to leave late and slowly. 1 makes the term the
+    /// shortfall v / v_limit - 1 <= 0, whose sum over a trip is -(T - L / v_limit) / tau
+    /// for a trip of T s over L m in decisions of tau s: a price on travel time alone.
+    pub velocity_offset: f64,
 }
 
 /// The unit of the energy term ([`RewardWeights::energy_unit`]).
@@ -50,6 +57,7 @@ impl Default for RewardWeights {
             gp: 0.1,
             energy_unit: EnergyUnit::Kj,
             exit_debt: 0.0,
+            velocity_offset: 0.0,
         }
     }
 }
@@ -163,7 +171,7 @@ pub fn r_gp(phase: Phase, v: f64, remaining: f64, d_r: f64, a: f64) -> f64 {
 /// The LSTR reward of one decision.
 pub fn lstr(o: &DecisionOutcome, w: &RewardWeights) -> RewardTerms {
     let mut t = RewardTerms {
-        velocity: o.v / o.v_limit,
+        velocity: o.v / o.v_limit - w.velocity_offset,
         energy: {
             let kj = (o.energy_j + w.exit_debt * o.exit_debt_j) / 1000.0;
             match w.energy_unit {
@@ -318,6 +326,26 @@ mod tests {
         assert_eq!(lstr(&outcome(), &w).energy, -2.5);
         let half: RewardWeights = "exit_debt=0.5,energy_unit=kw".parse().unwrap();
         assert!((lstr(&exit, &half).energy - -22.5 / 0.08).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_velocity_offset_makes_the_term_a_shortfall_that_sums_to_the_trips_lost_time() {
+        let w: RewardWeights = "velocity_offset=1".parse().unwrap();
+        let paper = lstr(&outcome(), &RewardWeights::default());
+        let t = lstr(&outcome(), &w);
+        assert_eq!(t.velocity, 0.8 - 1.0);
+        assert!((paper.total - t.total - 2.0).abs() < 1e-12);
+        // 100 m at 10 m/s (limit 12.5) in 0.08 s decisions: 125 decisions, 2 s lost.
+        let lost: f64 = (0..125).map(|_| lstr(&outcome(), &w).velocity).sum();
+        assert!(
+            (lost - -(10.0 - 100.0 / 12.5) / 0.08).abs() < 1e-9,
+            "{lost}"
+        );
+        let at_limit = DecisionOutcome {
+            v: 12.5,
+            ..outcome()
+        };
+        assert_eq!(lstr(&at_limit, &w).velocity, 0.0);
     }
 
     #[test]

@@ -84,6 +84,15 @@ fn bad_calls_are_errors_not_panics() {
         let err = Env::new(cfg).unwrap_err().to_string();
         assert!(err.contains("env.weights.exit_debt"), "{debt}: {err}");
     }
+    for offset in [-0.5, 2.0, f64::INFINITY] {
+        let mut cfg = quiet();
+        cfg.weights.velocity_offset = offset;
+        let err = Env::new(cfg).unwrap_err().to_string();
+        assert!(
+            err.contains("env.weights.velocity_offset"),
+            "{offset}: {err}"
+        );
+    }
 }
 
 /// With `exit_debt = 1` the exit's decision pays for the speed the ego leaves without:
