@@ -10,13 +10,27 @@ use ecodrive_core::network::NetConfig;
 use ecodrive_core::network::config::{CONV_GEOMETRY, IMAGE_CHANNELS, IMAGE_SIDE};
 
 /// One named tensor of the buffer, with candle's dims; stored row-major, or for
-/// `transposed` matrices as their transpose.
+/// `transposed` matrices as their transpose with rows `stride` apart (see [`padded`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Entry {
     pub name: String,
     pub dims: Vec<usize>,
     pub range: Range<usize>,
     pub transposed: bool,
+    pub stride: usize,
+}
+
+/// The row stride of a stored matrix of `cols` columns. A stride of a multiple of 64
+/// floats maps a column's elements onto a few cache sets, and gemm reads the weight down
+/// its columns unpacked when the batch is small: products of 32 rows with 1,024-4,096
+/// columns ran at 25-40 GFLOP/s instead of 60-80 here. Sixteen floats of padding, which
+/// stay 0 (no product writes them, so their gradient and Adam step are 0), break that.
+pub fn padded(cols: usize) -> usize {
+    if cols.is_multiple_of(64) {
+        cols + 16
+    } else {
+        cols
+    }
 }
 
 /// A convolution: weight `[out, in, k, k]`, bias `[out]`, on a `side x side` input.
@@ -44,17 +58,19 @@ impl ConvLayer {
     }
 }
 
-/// A linear layer: weight `[out, in]` (stored transposed), bias `[out]` (y = x W^T + b).
+/// A linear layer: weight `[out, in]` (stored transposed, `[in, out]` with rows
+/// `stride` apart), bias `[out]` (y = x W^T + b).
 #[derive(Debug, Clone)]
 pub struct DenseLayer {
     pub w: Range<usize>,
     pub b: Range<usize>,
     pub inp: usize,
     pub out: usize,
+    pub stride: usize,
 }
 
-/// The LSTM: `weight_ih [4H, 13]`, `weight_hh [4H, H]` (both stored transposed), two
-/// biases `[4H]`; gates i, f, g, o.
+/// The LSTM: `weight_ih [4H, 13]`, `weight_hh [4H, H]` (both stored transposed, rows
+/// `stride` apart), two biases `[4H]`; gates i, f, g, o.
 #[derive(Debug, Clone)]
 pub struct LstmLayer {
     pub w_ih: Range<usize>,
@@ -62,11 +78,13 @@ pub struct LstmLayer {
     pub b_ih: Range<usize>,
     pub b_hh: Range<usize>,
     pub hidden: usize,
+    pub stride: usize,
 }
 
 #[derive(Debug, Clone)]
 pub struct Layout {
     pub entries: Vec<Entry>,
+    /// Floats in the buffer, the matrices' padding included.
     pub len: usize,
     pub convs: Vec<ConvLayer>,
     pub lstm: LstmLayer,
@@ -80,6 +98,8 @@ pub struct Layout {
 struct Builder {
     entries: Vec<Entry>,
     len: usize,
+    /// Parameters, padding left out.
+    parameters: usize,
 }
 
 impl Builder {
@@ -95,13 +115,19 @@ impl Builder {
 
     fn place(&mut self, name: String, dims: &[usize], transposed: bool) -> Range<usize> {
         let n: usize = dims.iter().product();
-        let range = self.len..self.len + n;
-        self.len += n;
+        let (stored, stride) = match dims {
+            [cols, rows] if transposed => (rows * padded(*cols), padded(*cols)),
+            _ => (n, dims.last().copied().unwrap_or(1)),
+        };
+        let range = self.len..self.len + stored;
+        self.len += stored;
+        self.parameters += n;
         self.entries.push(Entry {
             name,
             dims: dims.to_vec(),
             range: range.clone(),
             transposed,
+            stride,
         });
         range
     }
@@ -112,6 +138,7 @@ impl Builder {
             b: self.take(format!("{prefix}.bias"), &[out]),
             inp,
             out,
+            stride: padded(out),
         }
     }
 
@@ -133,6 +160,7 @@ impl Layout {
         let mut b = Builder {
             entries: Vec::new(),
             len: 0,
+            parameters: 0,
         };
         let mut convs = Vec::new();
         let mut image_features = 0;
@@ -170,14 +198,15 @@ impl Layout {
             b_ih: b.take("lstm.bias_ih_l0".into(), &[4 * h]),
             b_hh: b.take("lstm.bias_hh_l0".into(), &[4 * h]),
             hidden: h,
+            stride: padded(4 * h),
         };
         let features = image_features + h;
         let value = b.stream("value", features, &cfg.dense, 1);
         let advantage = b.stream("advantage", features, &cfg.dense, ACTION_COUNT);
         ensure!(
-            b.len == cfg.parameter_count(),
+            b.parameters == cfg.parameter_count(),
             "the flat layout holds {} parameters, the network {}",
-            b.len,
+            b.parameters,
             cfg.parameter_count()
         );
         Ok(Self {

@@ -130,7 +130,13 @@ fn copy_in(
         );
         let t = if e.transposed { t.t()? } else { t.clone() };
         let values: Vec<f32> = t.flatten_all()?.to_vec1()?;
-        buf[e.range.clone()].copy_from_slice(&values);
+        let cols = if e.transposed { e.dims[0] } else { e.stride };
+        for (dst, src) in buf[e.range.clone()]
+            .chunks_mut(e.stride)
+            .zip(values.chunks_exact(cols))
+        {
+            dst[..cols].copy_from_slice(src);
+        }
     }
     Ok(())
 }
@@ -144,7 +150,13 @@ fn copy_out(
     for e in &lay.entries {
         let data = &buf[e.range.clone()];
         let t = if e.transposed {
-            Tensor::from_slice(data, (e.dims[1], e.dims[0]), &Device::Cpu)?
+            let (rows, cols) = (e.dims[1], e.dims[0]);
+            let packed: Vec<f32> = data
+                .chunks(e.stride)
+                .flat_map(|row| &row[..cols])
+                .copied()
+                .collect();
+            Tensor::from_vec(packed, (rows, cols), &Device::Cpu)?
                 .t()?
                 .contiguous()?
         } else {

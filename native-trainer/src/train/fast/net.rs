@@ -133,17 +133,26 @@ impl Pass {
         }
         let l = &lay.lstm;
         let (w_ih, w_hh) = (&p[l.w_ih.clone()], &p[l.w_hh.clone()]);
+        let ws = l.stride;
         let (b_ih, b_hh) = (&p[l.b_ih.clone()], &p[l.b_hh.clone()]);
         let zeros = vec![0.0; hd];
         for t in 0..STACK {
             let step = t * n * hd..(t + 1) * n * hd;
             let g = &mut self.gates[t * n * g4..(t + 1) * n * g4];
             let xt = Mat::new(&self.x[t * n * OBS_LEN..][..n * OBS_LEN], n, OBS_LEN);
-            matmul(g, g4, xt, Mat::new(w_ih, OBS_LEN, g4), false, self.threads);
+            let wi = Mat::strided(w_ih, OBS_LEN, g4, ws);
+            matmul(g, g4, xt, wi, false, self.threads);
             let (done, now) = self.h.split_at_mut(step.start);
             if t > 0 {
                 let hp = Mat::new(&done[(t - 1) * n * hd..], n, hd);
-                matmul(g, g4, hp, Mat::new(w_hh, hd, g4), true, self.threads);
+                matmul(
+                    g,
+                    g4,
+                    hp,
+                    Mat::strided(w_hh, hd, g4, ws),
+                    true,
+                    self.threads,
+                );
             }
             let (c_done, c_now) = self.c.split_at_mut(step.start);
             let c_prev: &[f32] = if t > 0 {
@@ -307,7 +316,7 @@ impl Pass {
                     &mut sc.dh,
                     hd,
                     dgt,
-                    Mat::new(&p[l.w_hh.clone()], hd, g4).t(),
+                    Mat::strided(&p[l.w_hh.clone()], hd, g4, l.stride).t(),
                     false,
                     self.threads,
                 );
@@ -317,7 +326,7 @@ impl Pass {
         let x = Mat::new(&self.x, STACK * n, OBS_LEN);
         matmul(
             &mut grads[l.w_ih.clone()],
-            g4,
+            l.stride,
             x.t(),
             all,
             false,
@@ -328,7 +337,7 @@ impl Pass {
         let th = self.threads;
         matmul(
             &mut grads[l.w_hh.clone()],
-            g4,
+            l.stride,
             earlier.t(),
             later,
             false,
@@ -357,7 +366,7 @@ fn stream_forward(
             y,
             l.out,
             xm,
-            Mat::new(&p[l.w.clone()], l.inp, l.out),
+            Mat::strided(&p[l.w.clone()], l.inp, l.out, l.stride),
             false,
             threads,
         );
@@ -398,9 +407,9 @@ fn stream_backward(
         let x = if k == 0 { input } else { &outs[k - 1] };
         let dm = Mat::new(&d[..n * l.out], n, l.out);
         let x = Mat::new(&x[..n * l.inp], n, l.inp);
-        matmul(&mut grads[l.w.clone()], l.out, x.t(), dm, false, threads);
+        matmul(&mut grads[l.w.clone()], l.stride, x.t(), dm, false, threads);
         colsum(&d[..n * l.out], l.out, &mut grads[l.b.clone()]);
-        let w = Mat::new(&p[l.w.clone()], l.inp, l.out).t();
+        let w = Mat::strided(&p[l.w.clone()], l.inp, l.out, l.stride).t();
         if k == 0 {
             matmul(dinput, l.inp, dm, w, acc, threads);
         } else {

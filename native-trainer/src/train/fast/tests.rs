@@ -117,21 +117,27 @@ fn the_fast_path_equals_candles_composition() {
     }
 }
 
-/// Checkpoint state written by one learner loads into the other.
+/// Checkpoint state written by one learner loads into the other, for a network whose
+/// matrices are stored unpadded (smoke) and one whose rows are padded (vector).
 #[test]
 fn the_state_is_the_candle_learners() {
+    for (net, camera) in [(Preset::Smoke.net(), true), (Preset::Vector.net(), false)] {
+        let (mut fast, mut slow) = both(&net, learn());
+        let b = batch(4, camera, 5);
+        slow.update(&b).unwrap();
+        let (state, t) = slow.state().unwrap();
+        fast.load_state(&state, t).unwrap();
+        let (back, t2) = fast.state().unwrap();
+        assert_eq!(t2, t);
+        assert_eq!(back.len(), state.len());
+        for (k, v) in &state {
+            assert_eq!(flat(&back[k]), flat(v), "{k}");
+        }
+    }
     let net = Preset::Smoke.net();
     let (mut fast, mut slow) = both(&net, learn());
-    let b = batch(4, true, 5);
-    slow.update(&b).unwrap();
+    slow.update(&batch(4, true, 5)).unwrap();
     let (state, t) = slow.state().unwrap();
-    fast.load_state(&state, t).unwrap();
-    let (back, t2) = fast.state().unwrap();
-    assert_eq!(t2, t);
-    assert_eq!(back.len(), state.len());
-    for (k, v) in &state {
-        assert_eq!(flat(&back[k]), flat(v), "{k}");
-    }
     let mut missing = state.clone();
     missing.remove("online.lstm.weight_hh_l0");
     let e = fast.load_state(&missing, t).unwrap_err().to_string();
