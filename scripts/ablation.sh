@@ -1,5 +1,5 @@
 #!/bin/bash
-# Issue 12's ablation: every row a `vector` policy trained from seed 1 with one change to
+# Issue 12's ablation: every row a `vector` policy trained (from seed 1 unless the row says) with one change to
 # the base recipe, then evaluated on one fixed evaluation (30 scenarios x traffic seeds
 # 1..5, IDM and Graph on the same runs). Usage: scripts/ablation.sh [BIN] [OUT] [JOBS] [ROWS]
 # (JOBS trainings at once, each on one thread; ROWS a file of `name|train arguments` lines
@@ -29,8 +29,10 @@ train() {
   local name=$1 args=$2
   [ -f "$out/$name/policy.safetensors" ] && return 0
   rm -rf "$out/$name"
+  # Training seed 1 unless the row names its own.
+  case " $args " in *" --seed "*) ;; *) args="$args --seed 1" ;; esac
   # shellcheck disable=SC2086
-  RAYON_NUM_THREADS=1 "$bin" train $args --seed 1 --out "$out/$name" > "$out/$name.log" 2>&1
+  RAYON_NUM_THREADS=1 "$bin" train $args --out "$out/$name" > "$out/$name.log" 2>&1
 }
 for row in "${rows[@]}"; do
   while [ "$(jobs -rp | wc -l)" -ge "$jobs" ]; do sleep 5; done
