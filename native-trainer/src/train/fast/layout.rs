@@ -10,7 +10,8 @@ use ecodrive_core::network::NetConfig;
 use ecodrive_core::network::config::{CONV_GEOMETRY, IMAGE_CHANNELS, IMAGE_SIDE};
 
 /// One named tensor of the buffer, with candle's dims; stored row-major, or for
-/// `transposed` matrices as their transpose with rows `stride` apart (see [`padded`]).
+/// `transposed` matrices as their transpose with rows `stride` apart (see [`padded`];
+/// for the others `stride` is the last dim: nothing is padded).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Entry {
     pub name: String,
