@@ -1,9 +1,10 @@
 #!/bin/bash
-# Issue 12's ablation: every row a `vector` policy trained (from seed 1 unless the row says) with one change to
-# the base recipe, then evaluated on one fixed evaluation (30 scenarios x traffic seeds
-# 1..5, IDM and Graph on the same runs). Usage: scripts/ablation.sh [BIN] [OUT] [JOBS] [ROWS]
-# (JOBS trainings at once, each on one thread; ROWS a file of `name|train arguments` lines
-# instead of the fifth session's rows below, e.g. scripts/ablation-velocity-offset.rows).
+# Issue 12's ablation: every row a `vector` policy trained (from seed 1 unless the row
+# names its own) with one change to the base recipe, then evaluated on one fixed
+# evaluation (30 scenarios x traffic seeds 1..5, IDM and Graph on the same runs).
+# Usage: scripts/ablation.sh [BIN] [OUT] [JOBS] [ROWS] (JOBS trainings at once, each on
+# one thread; ROWS a file of `name|train arguments` lines instead of the fifth session's
+# rows below, e.g. scripts/ablation-velocity-offset.rows).
 # Rows already trained are skipped.
 set -euo pipefail
 bin=${1:-./target/release/ecodrive}

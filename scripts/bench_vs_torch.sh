@@ -8,7 +8,7 @@ py=${1:-/tmp/torch/bin/python}
 rounds=${2:-3}
 here=$(cd "$(dirname "$0")/.." && pwd)
 ref=$here/../shared/bench/torch_reference.py
-cargo build --release -p ecodrive-trainer --manifest-path "$here/Cargo.toml" 2>/dev/null
+cargo build --quiet --release -p ecodrive-trainer --manifest-path "$here/Cargo.toml"
 for r in $(seq "$rounds"); do
   echo "== round $r, $(date -u +%H:%M:%S) UTC"
   RAYON_NUM_THREADS=2 "$here/target/release/ecodrive" bench --presets cpu,paper,vector \

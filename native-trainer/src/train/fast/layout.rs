@@ -9,9 +9,8 @@ use ecodrive_core::ego::sensors::OBS_LEN;
 use ecodrive_core::network::NetConfig;
 use ecodrive_core::network::config::{CONV_GEOMETRY, IMAGE_CHANNELS, IMAGE_SIDE};
 
-/// One named tensor of the buffer, with candle's dims; stored row-major, or for
-/// `transposed` matrices as their transpose with rows `stride` apart (see [`padded`];
-/// for the others `stride` is the last dim: nothing is padded).
+/// One named tensor of the buffer, with candle's dims; stored row-major as one row, or for
+/// `transposed` matrices as their transpose with rows `stride` apart (see [`padded`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Entry {
     pub name: String,
@@ -19,6 +18,17 @@ pub struct Entry {
     pub range: Range<usize>,
     pub transposed: bool,
     pub stride: usize,
+}
+
+impl Entry {
+    /// Values in a stored row (the whole tensor unless it is a transposed matrix).
+    pub fn cols(&self) -> usize {
+        if self.transposed {
+            self.dims[0]
+        } else {
+            self.stride
+        }
+    }
 }
 
 /// The row stride of a stored matrix of `cols` columns. A stride of a multiple of 64
@@ -118,7 +128,7 @@ impl Builder {
         let n: usize = dims.iter().product();
         let (stored, stride) = match dims {
             [cols, rows] if transposed => (rows * padded(*cols), padded(*cols)),
-            _ => (n, dims.last().copied().unwrap_or(1)),
+            _ => (n, n),
         };
         let range = self.len..self.len + stored;
         self.len += stored;

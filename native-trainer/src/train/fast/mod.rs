@@ -130,7 +130,7 @@ fn copy_in(
         );
         let t = if e.transposed { t.t()? } else { t.clone() };
         let values: Vec<f32> = t.flatten_all()?.to_vec1()?;
-        let cols = if e.transposed { e.dims[0] } else { e.stride };
+        let cols = e.cols();
         for (dst, src) in buf[e.range.clone()]
             .chunks_mut(e.stride)
             .zip(values.chunks_exact(cols))
@@ -148,19 +148,18 @@ fn copy_out(
     out: &mut HashMap<String, Tensor>,
 ) -> Result<()> {
     for e in &lay.entries {
-        let data = &buf[e.range.clone()];
+        // The stored rows without their padding.
+        let values: Vec<f32> = buf[e.range.clone()]
+            .chunks(e.stride)
+            .flat_map(|row| &row[..e.cols()])
+            .copied()
+            .collect();
         let t = if e.transposed {
-            let (rows, cols) = (e.dims[1], e.dims[0]);
-            let packed: Vec<f32> = data
-                .chunks(e.stride)
-                .flat_map(|row| &row[..cols])
-                .copied()
-                .collect();
-            Tensor::from_vec(packed, (rows, cols), &Device::Cpu)?
+            Tensor::from_vec(values, (e.dims[1], e.dims[0]), &Device::Cpu)?
                 .t()?
                 .contiguous()?
         } else {
-            Tensor::from_slice(data, e.dims.as_slice(), &Device::Cpu)?
+            Tensor::from_vec(values, e.dims.as_slice(), &Device::Cpu)?
         };
         out.insert(format!("{prefix}{}", e.name), t);
     }
