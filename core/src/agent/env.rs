@@ -12,7 +12,7 @@ use super::controller::StepDecision;
 use super::hybrid::Pilot;
 use super::manager::Mode;
 use super::obs::{Obs, Observer};
-use super::reward::{DecisionOutcome, RewardTerms, RewardWeights, lstr};
+use super::reward::{DebtCharge, DecisionOutcome, RewardTerms, RewardWeights, lstr};
 use super::safety::Overrides;
 use crate::camera::Camera;
 use crate::config::{ValidConfig, WorldConfig};
@@ -343,10 +343,14 @@ impl Env {
             phase: end.phase,
             remaining: end.remaining,
             energy_j: run.energy_truncated_j - run0.energy_truncated_j,
-            exit_debt_j: if run.status == EgoStatus::Exited {
-                run.exit_debt.energy_kj * 1000.0
-            } else {
-                0.0
+            exit_debt_j: match self.cfg.weights.debt_charge {
+                DebtCharge::Exit if run.status == EgoStatus::Exited => {
+                    run.exit_debt.energy_kj * 1000.0
+                }
+                DebtCharge::Exit => 0.0,
+                DebtCharge::Decision => {
+                    (run.debt_now().energy_kj - run0.debt_now().energy_kj) * 1000.0
+                }
             },
             seconds: physics_steps as f64 * DT,
             since_entry: run.steps as f64 * DT,

@@ -33,7 +33,7 @@ pub use env::{Env, EnvConfig, Step, StepInfo};
 pub use hybrid::HybridAgent;
 pub use manager::Mode;
 pub use obs::{Obs, STACK};
-pub use reward::{EnergyUnit, RewardTerms, RewardWeights};
+pub use reward::{DebtCharge, EnergyUnit, RewardTerms, RewardWeights};
 pub use source::{ActionSource, BatchSource, FixedAction, RandomActions};
 
 #[cfg(test)]

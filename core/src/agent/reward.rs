@@ -24,10 +24,13 @@ pub struct RewardWeights {
     /// the ECM's output E(t). At the paper's 0.08 s decisions kW = 12.5 x kJ.
     pub energy_unit: EnergyUnit,
     /// The share of the exit debt (what leaving below the limit still owes, see
-    /// [`crate::world::ExitDebt`]) that the energy term charges at the exit, 0..=1. 0 is
+    /// [`crate::world::ExitDebt`]) that the energy term charges (when: `debt_charge`), 0..=1. 0 is
     /// the paper's reward, which stops counting at the exit and so pays a policy for
     /// leaving slowly; 1 charges the whole debt, as if the trip went on to the limit.
     pub exit_debt: f64,
+    /// When the debt is charged ([`DebtCharge`]): in one lump at the exit (the default), or
+    /// as it grows and shrinks, decision by decision.
+    pub debt_charge: DebtCharge,
     /// What the velocity term subtracts from v / v_limit each decision, 0..=1. 0 is the
     /// paper's term, which is positive, so every decision spent in the area earns it and
     /// the exit (a terminal state, no bootstrap) forfeits the stream a discounted return
@@ -35,6 +38,25 @@ pub struct RewardWeights {
     /// shortfall v / v_limit - 1 <= 0, whose sum over a trip is -(T - L / v_limit) / tau
     /// for a trip of T s over L m in decisions of tau s: a price on travel time alone.
     pub velocity_offset: f64,
+}
+
+/// When the energy term charges the exit debt ([`RewardWeights::debt_charge`]).
+///
+/// `Exit` pays the whole debt on the exit's decision. Discounted from the decisions that
+/// slowed the ego, that lump is worth little, and it is never paid by a trip that stands
+/// still until its time limit: at gamma 0.99 waiting forever costs the time term's
+/// 0.002 t / (1 - gamma), about 25-60 over a trip, while leaving from rest pays a debt of
+/// about 50 (energy weight 0.35), so a policy stopped past the stop line learns to stay.
+/// `Decision` charges each decision the debt's change over it, D(v_end) - D(v_start) with D
+/// the debt of leaving at the current speed: braking pays for the kinetic energy it
+/// destroys when it destroys it, accelerating earns back what it repays, and the charges
+/// of a trip sum to D(v_final) - D(v_entry), the lump less a constant of the entry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DebtCharge {
+    #[default]
+    Exit,
+    Decision,
 }
 
 /// The unit of the energy term ([`RewardWeights::energy_unit`]).
@@ -57,13 +79,15 @@ impl Default for RewardWeights {
             gp: 0.1,
             energy_unit: EnergyUnit::Kj,
             exit_debt: 0.0,
+            debt_charge: DebtCharge::Exit,
             velocity_offset: 0.0,
         }
     }
 }
 
 /// `velocity=2,energy=0.5`: the named weights changed, the others the paper's (and
-/// `energy_unit=kw` the energy term's unit). Unknown names and non-finite values are errors
+/// `energy_unit=kw` the energy term's unit, `debt_charge=decision` when the debt is charged).
+/// Unknown names and non-finite values are errors
 /// that name them.
 impl std::str::FromStr for RewardWeights {
     type Err = crate::Error;
@@ -76,7 +100,7 @@ impl std::str::FromStr for RewardWeights {
                 .split_once('=')
                 .ok_or_else(|| bad(format!("`{pair}` is not NAME=VALUE")))?;
             let (key, value) = (key.trim(), value.trim());
-            if key == "energy_unit" {
+            if key == "energy_unit" || key == "debt_charge" {
                 toml.push_str(&format!("{key} = {value:?}\n"));
                 continue;
             }
@@ -111,7 +135,10 @@ pub struct DecisionOutcome {
     pub remaining: f64,
     /// Truncated energy of the decision, J.
     pub energy_j: f64,
-    /// The run's exit debt in J when the ego left the area during the decision, else 0.
+    /// The exit debt this decision is charged, J: with [`DebtCharge::Exit`] the run's debt
+    /// when the ego left the area during the decision, else 0; with
+    /// [`DebtCharge::Decision`] the debt's change over the decision (negative when the ego
+    /// gained speed).
     pub exit_debt_j: f64,
     /// The decision's length, s.
     pub seconds: f64,
@@ -208,7 +235,11 @@ mod tests {
         let paper = RewardWeights::default();
         assert_eq!((w.energy, w.velocity, w.gp), (0.5, 1.0, paper.gp));
         assert_eq!("".parse::<RewardWeights>().unwrap(), paper);
+        let w: RewardWeights = "exit_debt=1,debt_charge=decision".parse().unwrap();
+        assert_eq!((w.exit_debt, w.debt_charge), (1.0, DebtCharge::Decision));
+        assert_eq!(paper.debt_charge, DebtCharge::Exit);
         for (bad, names) in [
+            ("debt_charge=later", "debt_charge"),
             ("speed=1", "speed"),
             ("energy", "NAME=VALUE"),
             ("energy=x", "not a number"),

@@ -195,6 +195,14 @@ impl EgoRun {
         }
     }
 
+    /// The exit debt of leaving at the current speed (the run's debt once it has ended).
+    pub fn debt_now(&self) -> ExitDebt {
+        if self.done() {
+            return self.exit_debt;
+        }
+        exit_debt(&self.energy, &self.idm, self.end_speed)
+    }
+
     pub fn terminated(&self) -> bool {
         matches!(self.status, EgoStatus::Exited | EgoStatus::Collided)
     }

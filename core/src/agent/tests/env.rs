@@ -117,6 +117,47 @@ fn the_exit_decision_pays_the_exit_debt_when_the_reward_asks() {
     }
 }
 
+/// With `debt_charge = decision` each decision pays the debt's change over it: the same
+/// trip pays in all what the lump at the exit pays, less the debt of its entry speed, and
+/// a decision that slows the ego pays for the speed it loses at once.
+#[test]
+fn decision_debt_charges_telescope_to_the_exit_lump() {
+    let run = |charge: DebtCharge| {
+        let mut cfg = quiet();
+        cfg.weights.exit_debt = 1.0;
+        cfg.weights.debt_charge = charge;
+        let mut env = Env::new(cfg).unwrap();
+        let s = Some(scenario("C20S30"));
+        env.reset(4, s).unwrap();
+        let entry = env.world().unwrap().ego_run().unwrap().debt_now();
+        (entry, episode(&mut env, 4, s, RandomActions::new(7)))
+    };
+    let ((_, lump), (entry, spread)) = (run(DebtCharge::Exit), run(DebtCharge::Decision));
+    assert_eq!(lump.len(), spread.len());
+    assert!(
+        spread.last().unwrap().terminated,
+        "the run must reach the exit"
+    );
+    assert!(entry.energy_kj > 0.0, "C20S30 enters below the limit");
+    let total = |steps: &[Step]| steps.iter().map(|s| s.info.terms.energy).sum::<f64>();
+    assert!((total(&spread) - total(&lump) - entry.energy_kj).abs() < 1e-6);
+    let mut slowed = 0;
+    for (i, (l, s)) in lump.iter().zip(&spread).enumerate() {
+        assert_eq!(l.info.speed, s.info.speed, "the same trip");
+        assert_eq!(l.info.terms.velocity, s.info.terms.velocity);
+        let before = if i == 0 {
+            30.0 / 3.6
+        } else {
+            lump[i - 1].info.speed
+        };
+        if s.info.speed < before - 0.1 && i + 1 < lump.len() {
+            assert!(s.info.terms.energy < l.info.terms.energy, "decision {i}");
+            slowed += 1;
+        }
+    }
+    assert!(slowed > 0, "random actions brake somewhere");
+}
+
 #[test]
 fn same_seed_same_observations_and_rewards() {
     let run = |seed| {

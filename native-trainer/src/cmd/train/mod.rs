@@ -45,8 +45,10 @@ pub struct Args {
     /// Reward weights to change, e.g. `energy=0.5,velocity=1` (the others stay the paper's:
     /// velocity 2, energy 0.1, time 0.002, lanechange 3, danger 1, gp 0.1), and
     /// `energy_unit=kw` to count the energy term as the decision's mean power in kW instead
-    /// of its energy in kJ, `exit_debt=1` to charge the exit's debt, `velocity_offset=1` to
-    /// make the velocity term the shortfall below the limit (docs/training.md).
+    /// of its energy in kJ, `exit_debt=1` to charge the exit's debt (`debt_charge=decision`
+    /// to charge its change decision by decision instead of in one lump at the exit),
+    /// `velocity_offset=1` to make the velocity term the shortfall below the limit
+    /// (docs/training.md).
     #[arg(long)]
     pub reward: Option<RewardWeights>,
     /// Any other training setting, as KEY=VALUE over config.json's fields (dotted for
