@@ -82,6 +82,9 @@ test('C30S20 at top speed ends with a results table of finite numbers, no consol
       const energy = manifest.reward?.energy ?? 0.1;
       const named = new RegExp(`energy weight ${energy} \\(paper 0\\.1\\)`);
       assert.match(status, energy === 0.1 ? /the paper's reward/ : named);
+      // ... and the interval it decides at (physics steps of 0.02 s; the paper's 4).
+      const every = Number(((manifest.decision_every ?? 4) * 0.02).toFixed(3));
+      assert.match(status, new RegExp(`decisions of ${String(every).replace('.', '\\.')} s`));
     }
     await page.selectOption('#scenario', 'C30S20');
     await page.selectOption('#speed', 'max');

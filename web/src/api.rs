@@ -195,6 +195,8 @@ struct PolicyInfo {
     commit: String,
     parameters: usize,
     uses_camera: bool,
+    /// Seconds between its decisions (the physics steps it holds each action, times dt).
+    decision_seconds: f64,
     /// The reward weights it was trained for.
     reward: ecodrive_core::agent::RewardWeights,
 }
@@ -238,6 +240,7 @@ impl PolicyWeights {
             commit: m.commit.clone(),
             parameters: m.net.parameter_count(),
             uses_camera: self.weights.net.uses_camera(),
+            decision_seconds: m.decision_every as f64 * ecodrive_core::world::DT,
             reward: m.reward,
         })
     }

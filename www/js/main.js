@@ -19,6 +19,8 @@ window.ecodrive = { stats };
 let session = null;
 let view = null;
 let policy = null;
+/** The loaded network's manifest facts (`describe()`), read once. */
+let policyInfo = null;
 let runs = [];
 let traces = [];
 let playing = false;
@@ -149,6 +151,11 @@ function restart() {
   draw(true);
 }
 
+/** The loaded network's decision interval as text, e.g. "0.24 s" (the paper's is 0.08 s). */
+function decisionSeconds(info) {
+  return `${Number(info.decisionSeconds.toFixed(3))} s`;
+}
+
 /** One sentence on the loaded network, naming any reward weight that is not the paper's. */
 function describePolicy(info) {
   const paper = { velocity: 2, energy: 0.1, time: 0.002, lanechange: 3, danger: 1, gp: 0.1 };
@@ -159,17 +166,18 @@ function describePolicy(info) {
     changed.push('energy counted as mean power in kW');
   }
   if (info.reward.exit_debt > 0) {
-    changed.push(`${info.reward.exit_debt * 100}% of the exit debt charged (the energy to regain the limit)`);
+    const when = info.reward.debt_charge === 'decision' ? ' as it accrues, decision by decision' : ' at the exit';
+    changed.push(`${info.reward.exit_debt * 100}% of the exit debt charged${when} (the energy to regain the limit)`);
   }
   const reward = changed.length ? `reward: ${changed.join(', ')}` : "the paper's reward";
   const steps = info.steps.toLocaleString('en');
-  return `Trained policy loaded: ${info.preset} preset, ${steps} decisions, ${reward}.`;
+  return `Trained policy loaded: ${info.preset} preset, ${steps} decisions of ${decisionSeconds(info)}, ${reward}.`;
 }
 
 function describeStatus() {
   const parts = [];
   parts.push(policy
-    ? describePolicy(policy.describe())
+    ? describePolicy(policyInfo)
     : 'No trained policy shipped yet (www/policy/): the page runs Graph and IDM only.');
   if (view) parts.push(`Graphics: ${stats.backend}.`);
   setStatus(parts.join(' '), policy ? '' : 'warn');
@@ -252,7 +260,7 @@ function drawCamera() {
     ctx.putImageData(new ImageData(new Uint8ClampedArray(rgba.buffer, rgba.byteOffset, rgba.length), 320, 160), 0, 0);
   }
   const who = runs[i].policy === 'hrl'
-    ? 'The HRL ego\'s front camera: the frames its network sees (320x160, one per decision every 0.08 s, resized to 80x80, four stacked).'
+    ? `The HRL ego's front camera: the frames its network sees (320x160, one per decision every ${policyInfo ? decisionSeconds(policyInfo) : '0.08 s'}, resized to 80x80, four stacked).`
     : runs[i].policy === 'you'
       ? 'Your front camera (the same renderer the HRL network sees through).'
       : `The ${runs[i].label} ego's front camera (the HRL network's view; no policy loaded).`;
@@ -400,6 +408,7 @@ async function main() {
     setStatus(`No WebGPU or WebGL2 here (${e.message ?? e}); the road view is off.`, 'error');
   }
   policy = typeof wasm.loadPolicy === 'function' ? await fetchPolicy() : null;
+  policyInfo = policy ? policy.describe() : null;
   stats.policy = policy ? 'loaded' : 'missing';
   $('play').addEventListener('click', () => {
     if (session?.done()) restart();

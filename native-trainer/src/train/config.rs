@@ -338,13 +338,15 @@ mod tests {
             }
         }
         assert!(n > 0, "no recipe in {}", dir.display());
-        // `make experiment`'s recipe is the shipped policy's: the `cpu` preset with the
-        // energy weight 0.35 (www/policy's manifest records the same).
-        let mut shipped = TrainConfig::preset(Preset::Cpu);
-        shipped.reward.energy = 0.35;
-        assert_eq!(
-            TrainConfig::read(&dir.join("shipped.json")).unwrap(),
-            shipped
-        );
+        // `make experiment`'s recipe is the shipped policy's: what www/policy's manifest
+        // says it was trained with.
+        let recipe = TrainConfig::read(&dir.join("shipped.json")).unwrap();
+        let manifest = std::fs::read_to_string(dir.join("../www/policy/manifest.json")).unwrap();
+        let shipped = ecodrive_core::network::Manifest::from_json(&manifest).unwrap();
+        assert_eq!(recipe.preset.name(), shipped.preset);
+        assert_eq!(recipe.net, shipped.net);
+        assert_eq!(recipe.reward, shipped.reward);
+        assert_eq!(recipe.decision_every as u64, shipped.decision_every);
+        assert_eq!((recipe.steps, 1), (shipped.steps, shipped.seed));
     }
 }
