@@ -38,6 +38,9 @@ enum Command {
     Train(cmd::train::Args),
     /// Write a run's trained network as policy.safetensors + manifest.json.
     Export(cmd::export::Args),
+    /// A trained network driving one run greedily: per decision its Q-values, the reward's
+    /// terms and the discounted return that followed, as CSV.
+    Qvalues(cmd::qvalues::Args),
     /// The trainer's speed: env steps/s with the camera, learner updates/s, conv GFLOP/s.
     Bench(cmd::bench::Args),
 }
@@ -51,6 +54,7 @@ fn run() -> anyhow::Result<()> {
         Command::Front(args) => cmd::front::run(args),
         Command::Train(args) => cmd::train::run(args),
         Command::Export(args) => cmd::export::run(args),
+        Command::Qvalues(args) => cmd::qvalues::run(args),
         Command::Bench(args) => cmd::bench::run(args),
     }
 }

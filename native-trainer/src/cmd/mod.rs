@@ -7,5 +7,6 @@ pub mod eval;
 pub mod export;
 pub mod front;
 pub mod policies;
+pub mod qvalues;
 pub mod simulate;
 pub mod train;

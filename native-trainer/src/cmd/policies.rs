@@ -50,6 +50,9 @@ static HRL_WEIGHTS: OnceLock<Weights> = OnceLock::new();
 
 /// Reads `policy.safetensors` with the `manifest.json` beside it, or a folder holding both.
 pub fn read_weights(path: &Path) -> Result<Weights> {
+    if !path.exists() {
+        anyhow::bail!("weights {}: no such file or folder", path.display());
+    }
     let (weights, manifest) = if path.is_dir() {
         (path.join("policy.safetensors"), path.join("manifest.json"))
     } else {
