@@ -24,9 +24,10 @@ pub struct RewardWeights {
     /// the ECM's output E(t). At the paper's 0.08 s decisions kW = 12.5 x kJ.
     pub energy_unit: EnergyUnit,
     /// The share of the exit debt (what leaving below the limit still owes, see
-    /// [`crate::world::ExitDebt`]) that the energy term charges (when: `debt_charge`), 0..=1. 0 is
-    /// the paper's reward, which stops counting at the exit and so pays a policy for
-    /// leaving slowly; 1 charges the whole debt, as if the trip went on to the limit.
+    /// [`crate::world::ExitDebt`]) that the energy term charges (when: `debt_charge`),
+    /// 0..=1. 0 is the paper's reward, which stops counting at the exit and so pays a
+    /// policy for leaving slowly; 1 charges the whole debt, as if the trip went on to the
+    /// limit.
     pub exit_debt: f64,
     /// When the debt is charged ([`DebtCharge`]): in one lump at the exit (the default), or
     /// as it grows and shrinks, decision by decision.
@@ -86,9 +87,8 @@ impl Default for RewardWeights {
 }
 
 /// `velocity=2,energy=0.5`: the named weights changed, the others the paper's (and
-/// `energy_unit=kw` the energy term's unit, `debt_charge=decision` when the debt is charged).
-/// Unknown names and non-finite values are errors
-/// that name them.
+/// `energy_unit=kw` the energy term's unit, `debt_charge=decision` when the debt is
+/// charged). Unknown names and non-finite values are errors that name them.
 impl std::str::FromStr for RewardWeights {
     type Err = crate::Error;
 
