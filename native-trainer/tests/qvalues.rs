@@ -50,10 +50,16 @@ fn the_greedy_run_with_q_values_is_the_run_simulate_drives() {
     let rows: Vec<Vec<f64>> = lines
         .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
         .collect();
-    // The shipped policy decides every 0.24 s: about one row per 0.24 s of the trip.
+    // One row per decision: evenly spaced at the policy's interval over the whole trip.
+    let t = col("t_s");
+    let every = rows[1][t] - rows[0][t];
+    assert!(every > 0.0);
+    for pair in rows.windows(2) {
+        assert!((pair[1][t] - pair[0][t] - every).abs() < 1e-9, "{pair:?}");
+    }
     assert!(
-        (rows.len() as f64 - time / 0.24).abs() < 2.0,
-        "{} rows for {time} s",
+        (rows.len() as f64 - time / every).abs() < 2.0,
+        "{} rows of {every} s for {time} s",
         rows.len()
     );
     for r in &rows {

@@ -260,7 +260,7 @@ function drawCamera() {
     ctx.putImageData(new ImageData(new Uint8ClampedArray(rgba.buffer, rgba.byteOffset, rgba.length), 320, 160), 0, 0);
   }
   const who = runs[i].policy === 'hrl'
-    ? `The HRL ego's front camera: the frames its network sees (320x160, one per decision every ${policyInfo ? decisionSeconds(policyInfo) : '0.08 s'}, resized to 80x80, four stacked).`
+    ? `The HRL ego's front camera: the frames its network sees (320x160, one per decision every ${decisionSeconds(policyInfo)}, resized to 80x80, four stacked).`
     : runs[i].policy === 'you'
       ? 'Your front camera (the same renderer the HRL network sees through).'
       : `The ${runs[i].label} ego's front camera (the HRL network's view; no policy loaded).`;

@@ -146,7 +146,7 @@ impl Weights {
     /// The network's scaling, checked against worlds configured as `world`: an error when
     /// the network was trained for another world (another signal plan, stop line, speed
     /// limit...), which would feed it wrongly scaled observations.
-    fn scaling_for(&self, world: &WorldConfig) -> Result<ObsScaling> {
+    pub fn scaling_for(&self, world: &WorldConfig) -> Result<ObsScaling> {
         let scaling = self.manifest.scaling()?;
         scaling.check_fits(&ObsScaling::for_world(world))?;
         Ok(scaling)

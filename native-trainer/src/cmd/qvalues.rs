@@ -10,7 +10,6 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use ecodrive_core::agent::action::ACTION_COUNT;
 use ecodrive_core::agent::{Env, EnvConfig, RewardTerms};
-use ecodrive_core::ego::sensors::ObsScaling;
 use ecodrive_core::network::agent::argmax;
 use ecodrive_core::world::DT;
 use ecodrive_core::{Scenario, WorldConfig};
@@ -68,7 +67,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     world.ego.decision_every =
         usize::try_from(m.decision_every).context("the manifest's decision_every")?;
-    m.scaling()?.check_fits(&ObsScaling::for_world(&world))?;
+    weights.scaling_for(&world)?;
     let mut env = Env::new(EnvConfig {
         world,
         weights: m.reward,
