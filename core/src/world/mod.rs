@@ -62,6 +62,8 @@ pub struct World {
     ego: Option<EgoRun>,
     /// Overlapping pairs (ids) seen at the end of the last step, to count each collision once.
     overlaps: Vec<(u32, u32)>,
+    /// Scratch for the next step's overlaps.
+    scratch_overlaps: Vec<(u32, u32)>,
     collisions: u64,
     red_light_entries: u64,
     /// Scratch: per lane, the index of the nearest vehicle ahead seen so far in a pass.
@@ -161,13 +163,16 @@ impl World {
             ego_scheduled: warmup_steps,
             ego: None,
             overlaps: Vec::new(),
+            scratch_overlaps: Vec::new(),
             collisions: 0,
             red_light_entries: 0,
             ahead: vec![None; cfg.road.lanes],
             accel: Vec::new(),
             cfg: cfg.clone(),
         };
-        world.overlaps = world.find_overlaps();
+        let mut overlaps = Vec::new();
+        world.find_overlaps(&mut overlaps);
+        world.overlaps = overlaps;
         Ok(world)
     }
 
@@ -266,8 +271,7 @@ impl World {
             self.lane_change_decisions(self.step / STEPS_PER_SECOND);
         }
         let spat = self.spat();
-        self.update_commits(spat.phase);
-        self.compute_accelerations(cmd);
+        self.compute_accelerations(cmd, spat.phase);
         self.integrate_all(spat.phase);
         self.step += 1;
         resort(&mut self.vehicles);
@@ -412,16 +416,10 @@ impl World {
         }
     }
 
-    /// Background vehicles' stop-or-go decisions for this step's phase.
-    fn update_commits(&mut self, phase: Phase) {
-        let stop = self.cfg.road.stop_line;
-        for v in self.vehicles.iter_mut().filter(|v| v.kind != Kind::Ego) {
-            let d = stop - v.x;
-            v.commit = signal_commit(v.commit, phase, d, v.idm.stopping_distance(v.v));
-        }
-    }
-
-    fn compute_accelerations(&mut self, cmd: &EgoCommand) {
+    /// Every vehicle's acceleration for this step, after the background's stop-or-go
+    /// decision for its phase (a vehicle's decision feeds only its own acceleration, so
+    /// one pass does both).
+    fn compute_accelerations(&mut self, cmd: &EgoCommand, phase: Phase) {
         let n = self.vehicles.len();
         self.accel.clear();
         self.accel.resize(n, 0.0);
@@ -455,16 +453,23 @@ impl World {
                 self.accel[i] = self.ego_accel(me, cmd);
                 continue;
             }
+            let d = stop - me.x;
+            // The stopping distance matters only on yellow; skip its division otherwise.
+            let stopping = match phase {
+                Phase::Yellow => me.idm.stopping_distance(me.v),
+                _ => 0.0,
+            };
+            let commit = signal_commit(me.commit, phase, d, stopping);
             let gap = lead.map(|j| (self.vehicles[j].x - len - me.x, self.vehicles[j].v));
             let mut a = match gap {
                 Some((s, vl)) if s <= range => me.idm.interact(me.v, vl, s),
                 _ => me.idm.free(me.v),
             };
-            let d = stop - me.x;
-            if me.commit == SignalCommit::Stop && d > 0.0 && d <= range {
+            if commit == SignalCommit::Stop && d > 0.0 && d <= range {
                 a = a.min(me.idm.interact(me.v, 0.0, d));
             }
             self.accel[i] = a;
+            self.vehicles[i].commit = commit;
         }
     }
 
@@ -522,31 +527,43 @@ impl World {
         }
     }
 
-    /// Pairs of vehicles that overlap in a lane (bumper gap < 0).
-    fn find_overlaps(&mut self) -> Vec<(u32, u32)> {
+    /// Pairs of vehicles that overlap in a lane (bumper gap < 0), into `out`.
+    fn find_overlaps(&mut self, out: &mut Vec<(u32, u32)>) {
         let len = self.cfg.road.vehicle_length;
-        self.ahead.iter_mut().for_each(|a| *a = None);
-        let mut out = Vec::new();
-        for i in 0..self.vehicles.len() {
-            let me = &self.vehicles[i];
-            for lane in [Some(me.lane), me.target].into_iter().flatten() {
-                if let Some(j) = self.ahead[lane] {
-                    let o = &self.vehicles[j];
-                    if o.x - len - me.x < 0.0 {
-                        let pair = (o.id.min(me.id), o.id.max(me.id));
-                        if !out.contains(&pair) {
-                            out.push(pair);
-                        }
+        out.clear();
+        self.ahead.fill(None);
+        // Vehicle i against the last one seen in `lane`, inlined at both calls: an iterator
+        // over [lane, target], or a closure, cost a third of this pass.
+        #[inline(always)]
+        fn check(
+            vehicles: &[Vehicle],
+            ahead: &mut [Option<usize>],
+            out: &mut Vec<(u32, u32)>,
+            (i, lane, len): (usize, usize, f64),
+        ) {
+            if let Some(j) = ahead[lane] {
+                let (me, o) = (&vehicles[i], &vehicles[j]);
+                if o.x - len - me.x < 0.0 {
+                    let pair = (o.id.min(me.id), o.id.max(me.id));
+                    if !out.contains(&pair) {
+                        out.push(pair);
                     }
                 }
-                self.ahead[lane] = Some(i);
+            }
+            ahead[lane] = Some(i);
+        }
+        let (vehicles, ahead) = (&self.vehicles, &mut self.ahead);
+        for (i, me) in vehicles.iter().enumerate() {
+            check(vehicles, ahead, out, (i, me.lane, len));
+            if let Some(t) = me.target {
+                check(vehicles, ahead, out, (i, t, len));
             }
         }
-        out
     }
 
     fn count_collisions(&mut self) {
-        let now = self.find_overlaps();
+        let mut now = std::mem::take(&mut self.scratch_overlaps);
+        self.find_overlaps(&mut now);
         for pair in &now {
             if !self.overlaps.contains(pair) {
                 self.collisions += 1;
@@ -557,7 +574,8 @@ impl World {
                 }
             }
         }
-        self.overlaps = now;
+        // The old list becomes the next step's buffer: no allocation per step.
+        self.scratch_overlaps = std::mem::replace(&mut self.overlaps, now);
     }
 
     fn remove_exited(&mut self) {
@@ -576,10 +594,22 @@ impl World {
 fn resort(vehicles: &mut [Vehicle]) {
     for i in 1..vehicles.len() {
         let mut j = i;
-        while j > 0 && vehicles[j - 1].x.total_cmp(&vehicles[j].x).is_lt() {
+        while j > 0 && before(vehicles[j - 1].x, vehicles[j].x) {
             vehicles.swap(j - 1, j);
             j -= 1;
         }
+    }
+}
+
+/// `a.total_cmp(&b).is_lt()`, with the float comparison first: it decides every pair of
+/// distinct numbers, and total_cmp's bit juggling was 6 % of a step.
+fn before(a: f64, b: f64) -> bool {
+    if a < b {
+        true
+    } else if a > b {
+        false
+    } else {
+        a.total_cmp(&b).is_lt()
     }
 }
 
