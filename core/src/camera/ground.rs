@@ -75,11 +75,9 @@ impl Row<'_> {
         if strength <= 0.0 {
             return;
         }
-        let (u0, u1) = (self.col(ya).max(0.0), self.col(yb).min(WIDTH as f64));
-        // NaN positions draw nothing.
-        if u1.partial_cmp(&u0) != Some(std::cmp::Ordering::Greater) {
+        let Some((u0, u1)) = self.cols(ya, yb) else {
             return;
-        }
+        };
         let c = palette::hazed_by(c, self.haze);
         let (first, last) = (u0.floor() as usize, u1.floor() as usize);
         if first == last {
@@ -89,7 +87,7 @@ impl Row<'_> {
         self.cover(first, (first as f64 + 1.0 - u0) * strength, c);
         let whole = &mut self.px[first + 1..last];
         if strength >= 1.0 {
-            whole.fill(palette::to_u8(c));
+            palette::fill(whole, palette::to_u8(c));
         } else {
             whole
                 .iter_mut()
@@ -97,6 +95,22 @@ impl Row<'_> {
         }
         if last < WIDTH {
             self.cover(last, (u1 - last as f64) * strength, c);
+        }
+    }
+
+    /// The continuous columns [u0, u1] of [ya, yb] within the frame, None when empty (NaN
+    /// positions too).
+    fn cols(&self, ya: f64, yb: f64) -> Option<(f64, f64)> {
+        let (u0, u1) = (self.col(ya).max(0.0), self.col(yb).min(WIDTH as f64));
+        (u1.partial_cmp(&u0) == Some(std::cmp::Ordering::Greater)).then_some((u0, u1))
+    }
+
+    /// The pixels [`Row::band`] at full strength overwrites whatever was there: all but the
+    /// partly covered first and last.
+    fn filled_by(&self, ya: f64, yb: f64) -> std::ops::Range<usize> {
+        match self.cols(ya, yb) {
+            Some((u0, u1)) => u0.floor() as usize + 1..u1.floor() as usize,
+            None => 0..0,
         }
     }
 
@@ -146,8 +160,12 @@ pub(super) fn draw(frame: &mut [[u8; 3]], road: &RoadGeometry, ex: f64, ey: f64)
             haze: palette::haze(d as f32),
         };
         let ground = palette::mix(palette::GRASS, palette::ASPHALT, cross as f32);
-        row.px
-            .fill(palette::to_u8(palette::hazed_by(ground, row.haze)));
+        let ground = palette::to_u8(palette::hazed_by(ground, row.haze));
+        // The asphalt overwrites its inner pixels: the ground goes only where it shows.
+        let asphalt = row.filled_by(0.0, w);
+        let (left, right) = row.px.split_at_mut(asphalt.start.min(WIDTH));
+        palette::fill(left, ground);
+        palette::fill(&mut right[asphalt.len()..], ground);
         let walk = palette::mix(palette::CONCRETE, palette::ASPHALT, cross as f32);
         row.band(-SIDEWALK, 0.0, walk, 1.0);
         row.band(w, w + SIDEWALK, walk, 1.0);

@@ -108,3 +108,16 @@ pub fn blend(px: [u8; 3], c: Rgb, alpha: f32) -> [u8; 3] {
     let p = [px[0] as f32, px[1] as f32, px[2] as f32];
     to_u8(mix(p, c, alpha))
 }
+
+/// `px.fill(c)` 16 pixels (48 bytes) at a time: a plain fill of `[u8; 3]` compiles to a
+/// loop of byte stores, which was most of the ground's time.
+pub fn fill(px: &mut [[u8; 3]], c: [u8; 3]) {
+    let (chunks, rest) = px.as_chunks_mut::<16>();
+    if !chunks.is_empty() {
+        let pattern: [u8; 48] = std::array::from_fn(|k| c[k % 3]);
+        for chunk in chunks {
+            chunk.as_flattened_mut().copy_from_slice(&pattern);
+        }
+    }
+    rest.fill(c);
+}

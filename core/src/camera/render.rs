@@ -181,14 +181,13 @@ impl Renderer {
         if let Some(rect) = Rect::of(&q) {
             let (a, b) = rect.cols;
             for row in rect.rows.0..rect.rows.1 {
-                let base = row * WIDTH;
-                let px = self.frame[base + a..base + b].iter_mut();
-                for (p, z) in px.zip(self.depth[base + a..base + b].iter_mut()) {
-                    if rect.w > *z {
-                        *z = rect.w;
-                        *p = c;
-                    }
-                }
+                let span = row * WIDTH + a..row * WIDTH + b;
+                flat_span(
+                    &mut self.frame[span.clone()],
+                    &mut self.depth[span],
+                    rect.w,
+                    c,
+                );
             }
             return;
         }
@@ -247,6 +246,24 @@ impl Renderer {
                     self.depth[k] = w;
                     self.frame[k] = c;
                 }
+            }
+        }
+    }
+}
+
+/// Paints `px` in `c` where depth `w` is nearer than `zs` (as a per-pixel test would): a
+/// span wholly in front is filled, one wholly behind skipped, only a mixed one tested
+/// pixel by pixel.
+fn flat_span(px: &mut [[u8; 3]], zs: &mut [f32], w: f32, c: [u8; 3]) {
+    let nearer = zs.iter().filter(|z| w > **z).count();
+    if nearer == zs.len() {
+        zs.fill(w);
+        palette::fill(px, c);
+    } else if nearer > 0 {
+        for (p, z) in px.iter_mut().zip(zs) {
+            if w > *z {
+                *z = w;
+                *p = c;
             }
         }
     }
