@@ -105,24 +105,40 @@ pub fn run_lockstep_fed<S: BatchSource, T, E: From<Error>>(
     let observer = Observer::new(source.trained_scaling(), source.uses_camera())
         .deciding_every(source.trained_decision_every());
     let width = width.max(1);
+    let trained_every = source.trained_decision_every();
     let mut runs: Vec<Run<T>> = Vec::with_capacity(width);
     let mut more = true;
     let mut deciding: Vec<(usize, Perception)> = Vec::new();
+    // A world taken in but waiting for its round (see below).
+    let mut waiting: Option<(T, World)> = None;
+    let mut round = 0u64;
     loop {
         while more && runs.len() < width {
-            match next()? {
-                Some((tag, world)) => {
-                    let run = Run::new(tag, world, &observer);
-                    if run.over {
-                        ended(run.tag, run.world)?;
-                    } else {
-                        runs.push(run);
-                    }
-                }
-                None => more = false,
+            let taken = match waiting.take() {
+                Some(w) => Some(w),
+                None => next()?,
+            };
+            let Some((tag, world)) = taken else {
+                more = false;
+                break;
+            };
+            // A world handed in at the ego's entry decides at once and then every `every`
+            // steps: started only on rounds that are multiples of `every`, all such runs
+            // decide in the same rounds, so a batch holds every run rather than one in
+            // `every` (results do not depend on it).
+            let every = trained_every.unwrap_or(world.config().ego.decision_every as u64);
+            if !round.is_multiple_of(every.max(1)) {
+                waiting = Some((tag, world));
+                break;
+            }
+            let run = Run::new(tag, world, &observer);
+            if run.over {
+                ended(run.tag, run.world)?;
+            } else {
+                runs.push(run);
             }
         }
-        if runs.is_empty() {
+        if runs.is_empty() && waiting.is_none() {
             return Ok(());
         }
         deciding.clear();
@@ -163,6 +179,7 @@ pub fn run_lockstep_fed<S: BatchSource, T, E: From<Error>>(
                 i += 1;
             }
         }
+        round += 1;
     }
 }
 
