@@ -206,14 +206,18 @@ mod tests {
         Action::try_from_index((d.value() % ACTION_COUNT as u64) as usize).expect("in range")
     }
 
+    #[derive(Default)]
     struct Hashed {
         calls: usize,
         largest: usize,
+        /// Observations answered, over all calls.
+        answered: usize,
     }
 
     impl BatchSource for Hashed {
         fn pick_all(&mut self, obs: &[&Obs]) -> Result<Vec<Action>> {
             self.calls += 1;
+            self.answered += obs.len();
             self.largest = self.largest.max(obs.len());
             Ok(obs.iter().map(|o| hashed(o)).collect())
         }
@@ -265,10 +269,7 @@ mod tests {
                 fingerprint(&w)
             })
             .collect();
-        let mut source = Hashed {
-            calls: 0,
-            largest: 0,
-        };
+        let mut source = Hashed::default();
         let mut order = Vec::new();
         let ended = run_lockstep(&mut source, worlds.clone(), |i| order.push(i)).expect("lockstep");
         let together: Vec<_> = ended.iter().map(fingerprint).collect();
@@ -279,10 +280,7 @@ mod tests {
 
         // Fed two at a time: the third world joins when the first run ends, mid-way
         // through the other's episode, and every run still ends as it does alone.
-        let mut source = Hashed {
-            calls: 0,
-            largest: 0,
-        };
+        let mut source = Hashed::default();
         let mut given = worlds.into_iter().enumerate();
         let mut fed = vec![None; alone.len()];
         run_lockstep_fed(
@@ -302,5 +300,41 @@ mod tests {
             .collect();
         assert_eq!(fed, alone);
         assert!(source.largest <= 2, "at most two runs at a time");
+    }
+
+    /// Worlds handed in at the ego's entry, two at a time, decide in the same rounds: a run
+    /// that joins when another ends waits for the next round on the decision clock, so
+    /// every batch holds both runs while two are going.
+    #[test]
+    fn runs_fed_in_decide_together() {
+        let worlds: Vec<World> = [("C30S20", 1), ("C50S10", 2), ("C0S50", 3), ("C40S40", 4)]
+            .into_iter()
+            .map(|(scenario, seed)| {
+                let mut w = world(scenario, seed);
+                let entry = w.ego_entry_step().expect("an entry");
+                while w.step_count() < entry {
+                    w.step(&EgoCommand::default());
+                }
+                w
+            })
+            .collect();
+        let mut source = Hashed::default();
+        let mut given = worlds.into_iter().enumerate();
+        run_lockstep_fed(
+            &mut source,
+            2,
+            || Ok::<_, Error>(given.next()),
+            |_, _| Ok(()),
+        )
+        .expect("fed lockstep");
+        // Two runs are going for most of the rounds, so aligned batches need little more
+        // than one call per two decisions (3,641 for these 6,702); started whenever a slot
+        // frees, the joining runs' clocks are offset and most batches hold one (5,340).
+        assert!(
+            source.calls * 5 <= source.answered * 3,
+            "{} calls for {} decisions",
+            source.calls,
+            source.answered
+        );
     }
 }
