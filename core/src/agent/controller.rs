@@ -99,8 +99,28 @@ impl Controller {
     /// The command for the physics step about to run in `world`, given what the ego
     /// perceives in it (`p = perceive(world)`).
     pub fn command(&mut self, world: &World, p: &Perception) -> StepDecision {
+        let mode = self.mode(world, p);
+        self.command_in(mode, world, p)
+    }
+
+    /// The decision manager's mode for this physics step: [`Controller::command`]'s first
+    /// half, to be called once per step and followed by [`Controller::command_in`]. The
+    /// held action is used only in [`Mode::Learned`], so a caller may pick it lazily.
+    pub fn mode(&mut self, world: &World, p: &Perception) -> Mode {
+        self.manager.mode(p, world.config().ego.eb_decel)
+    }
+
+    /// Starts a decision whose first steps were driven by the rules: the action is held
+    /// from now on, its lane change (a request of the decision's first step) dropped, as
+    /// [`Controller::command`] drops it in a rule mode.
+    pub fn decide_late(&mut self, action: Action) {
+        self.action = action;
+        self.lateral_pending = false;
+    }
+
+    /// [`Controller::command`]'s second half, in the `mode` of this step.
+    pub fn command_in(&mut self, mode: Mode, world: &World, p: &Perception) -> StepDecision {
         let cfg = world.config();
-        let mode = self.manager.mode(p, cfg.ego.eb_decel);
         let lateral = self.take_lateral(world);
         let cmd = match mode {
             Mode::Emergency => EgoCommand {

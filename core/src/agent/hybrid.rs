@@ -5,6 +5,7 @@
 
 use super::action::Action;
 use super::controller::{Controller, Event, StepDecision};
+use super::manager::Mode;
 use super::obs::{Obs, Observer};
 use super::source::ActionSource;
 use crate::ego::sensors::{Perception, perceive};
@@ -69,6 +70,21 @@ impl Pilot {
     /// The command for the physics step about to run, perceived as `p`.
     pub fn command(&mut self, world: &World, p: &Perception) -> StepDecision {
         self.controller.command(world, p)
+    }
+
+    /// [`Controller::mode`].
+    pub fn mode(&mut self, world: &World, p: &Perception) -> Mode {
+        self.controller.mode(world, p)
+    }
+
+    /// [`Controller::command_in`].
+    pub fn command_in(&mut self, mode: Mode, world: &World, p: &Perception) -> StepDecision {
+        self.controller.command_in(mode, world, p)
+    }
+
+    /// [`Controller::decide_late`].
+    pub fn decide_late(&mut self, action: Action) {
+        self.controller.decide_late(action);
     }
 
     /// The learned action as the command, without the rules (raw control).

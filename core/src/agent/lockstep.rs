@@ -13,7 +13,9 @@
 //!
 //! [`run_episode`]: crate::policy::run_episode
 
+use super::action::Action;
 use super::hybrid::Pilot;
+use super::manager::Mode;
 use super::obs::{Obs, Observer};
 use super::source::BatchSource;
 use crate::ego::sensors::Perception;
@@ -27,6 +29,18 @@ struct Run<T> {
     world: World,
     pilot: Pilot,
     over: bool,
+    /// The latest decision's action is not picked yet (see [`Run::begin`]).
+    unpicked: Option<Unpicked>,
+}
+
+/// Where an unpicked decision stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Unpicked {
+    /// Its first step is about to run: the action, with its lane change, starts now.
+    FirstStep,
+    /// Its first steps ran in rule modes: the action holds from the step it is picked
+    /// on, its lane change dropped (as the rules drop it).
+    Later,
 }
 
 impl<T> Run<T> {
@@ -36,20 +50,42 @@ impl<T> Run<T> {
             over: finished(&world),
             world,
             pilot: Pilot::new(observer.clone()),
+            unpicked: None,
         }
     }
 
-    /// The start of a physics step (as `step_with` and `HybridAgent::act`): the command
-    /// when no decision is due, or the perception to command from once the action is in.
-    fn begin(&mut self) -> Result<std::result::Result<EgoCommand, Perception>> {
+    /// The start of a physics step (as `step_with` and `HybridAgent::act`): the command,
+    /// or the perception and mode to command in once the action is in. The action is
+    /// picked lazily: only in the first step of a decision that the learned policy drives
+    /// (a step in a rule mode ignores it), so a decision spent wholly under the rules (one
+    /// in ten of a stress sweep's) costs no forward pass, with the commands unchanged.
+    fn begin(&mut self) -> Result<std::result::Result<EgoCommand, (Perception, Mode)>> {
         if !ego_drives(&self.world) {
             return Ok(Ok(EgoCommand::default()));
         }
-        Ok(match self.pilot.perceive(&self.world)? {
-            None => Ok(EgoCommand::default()),
-            Some((p, true)) => Err(p),
-            Some((p, false)) => Ok(self.pilot.command(&self.world, &p).cmd),
-        })
+        let Some((p, decides)) = self.pilot.perceive(&self.world)? else {
+            return Ok(Ok(EgoCommand::default()));
+        };
+        if decides {
+            self.unpicked = Some(Unpicked::FirstStep);
+        }
+        let mode = self.pilot.mode(&self.world, &p);
+        if self.unpicked.is_some() {
+            if mode == Mode::Learned {
+                return Ok(Err((p, mode)));
+            }
+            self.unpicked = Some(Unpicked::Later);
+        }
+        Ok(Ok(self.pilot.command_in(mode, &self.world, &p).cmd))
+    }
+
+    /// The step's command once its pending decision's action is in.
+    fn picked(&mut self, action: Action, mode: Mode, p: &Perception) -> EgoCommand {
+        match self.unpicked.take() {
+            Some(Unpicked::FirstStep) => self.pilot.decide(action),
+            _ => self.pilot.decide_late(action),
+        }
+        self.pilot.command_in(mode, &self.world, p).cmd
     }
 
     /// The physics step, and whether the run is over after it (as `run_episode` stops).
@@ -108,7 +144,7 @@ pub fn run_lockstep_fed<S: BatchSource, T, E: From<Error>>(
     let trained_every = source.trained_decision_every();
     let mut runs: Vec<Run<T>> = Vec::with_capacity(width);
     let mut more = true;
-    let mut deciding: Vec<(usize, Perception)> = Vec::new();
+    let mut deciding: Vec<(usize, (Perception, Mode))> = Vec::new();
     // A world taken in but waiting for its round (see below).
     let mut waiting: Option<(T, World)> = None;
     let mut round = 0u64;
@@ -162,10 +198,9 @@ pub fn run_lockstep_fed<S: BatchSource, T, E: From<Error>>(
                 ))
                 .into());
             }
-            for ((i, p), action) in deciding.drain(..).zip(actions) {
+            for ((i, (p, mode)), action) in deciding.drain(..).zip(actions) {
                 let run = &mut runs[i];
-                run.pilot.decide(action);
-                let cmd = run.pilot.command(&run.world, &p).cmd;
+                let cmd = run.picked(action, mode, &p);
                 run.step(&cmd);
             }
         }
@@ -261,11 +296,14 @@ mod tests {
             let mut agent = HybridAgent::new(hashed);
             crate::policy::step_with(&mut worlds[1], &mut agent).expect("a step");
         }
+        let mut decisions = 0;
         let alone: Vec<_> = worlds
             .iter()
             .map(|w| {
                 let mut w = w.clone();
-                run_episode(&mut w, &mut HybridAgent::new(hashed), |_| {}).expect("a run");
+                let mut agent = HybridAgent::new(hashed);
+                run_episode(&mut w, &mut agent, |_| {}).expect("a run");
+                decisions += agent.decisions();
                 fingerprint(&w)
             })
             .collect();
@@ -277,6 +315,13 @@ mod tests {
         order.sort_unstable();
         assert_eq!(order, [0, 1, 2, 3], "each run ends once");
         assert!(source.largest >= 2, "decisions were batched");
+        // Decisions the rules drove throughout were never asked of the source, and every
+        // run still ended as it does alone.
+        assert!(
+            (source.answered as u64) < decisions,
+            "{} of {decisions} decisions picked",
+            source.answered
+        );
 
         // Fed two at a time: the third world joins when the first run ends, mid-way
         // through the other's episode, and every run still ends as it does alone.
@@ -328,8 +373,8 @@ mod tests {
         )
         .expect("fed lockstep");
         // Two runs are going for most of the rounds, so aligned batches need little more
-        // than one call per two decisions (3,641 for these 6,702); started whenever a slot
-        // frees, the joining runs' clocks are offset and most batches hold one (5,340).
+        // than one call per two picks (3,155 for these 5,552); started whenever a slot
+        // frees, the joining runs' clocks are offset and most batches hold one (4,224).
         assert!(
             source.calls * 5 <= source.answered * 3,
             "{} calls for {} decisions",
