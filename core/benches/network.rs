@@ -1,24 +1,45 @@
 //! The inference forward pass ([`BatchNet`]): one observation (`simulate`, the page) and a
 //! lockstep batch of 32 (`ecodrive eval`), for the shipped policy's shape (`cpu`) and the
 //! `vector` preset. `cargo bench -p ecodrive-core --features nn --bench network`.
+//!
+//! The observations are the camera's real stacks along a run (the first convolution
+//! computes each distinct patch once, so noise images would time another workload).
 
 use candle_core::{DType, Device};
 use candle_nn::VarBuilder;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use ecodrive_core::agent::Obs;
-use ecodrive_core::agent::obs::IMAGE_LEN;
-use ecodrive_core::ego::sensors::OBS_LEN;
+use ecodrive_core::agent::obs::Observer;
+use ecodrive_core::ego::sensors::perceive;
 use ecodrive_core::network::{BatchNet, Preset, QNetwork};
+use ecodrive_core::world::{EgoCommand, World};
+use ecodrive_core::{Scenario, WorldConfig};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 
+/// `n` observations a decision apart from the ego's entry in C30S20 (traffic seed 1), the
+/// ego speeding up gently.
 fn observations(n: usize, camera: bool) -> Vec<Obs> {
-    (0..n)
-        .map(|i| Obs {
-            vectors: std::array::from_fn(|k| {
-                std::array::from_fn(|j| ((i * 31 + k * OBS_LEN + j) as f32 * 0.37).fract())
-            }),
-            image: camera.then(|| (0..IMAGE_LEN).map(|p| ((p * 7 + i) % 251) as u8).collect()),
-        })
-        .collect()
+    let cfg = WorldConfig::default();
+    let entry = "C30S20".parse::<Scenario>().map(|s| s.entry()).ok();
+    let mut world = World::new(&cfg, entry, &mut ChaCha8Rng::seed_from_u64(1)).expect("world");
+    while world.ego_vehicle().is_none() {
+        world.step(&EgoCommand::default());
+    }
+    let drive = EgoCommand {
+        accel: 0.3,
+        ..EgoCommand::default()
+    };
+    let mut observer = Observer::new(None, camera);
+    let mut obs = Vec::with_capacity(n);
+    while obs.len() < n {
+        let p = perceive(&world).expect("the ego is on the road");
+        if let Some(o) = observer.observe(&world, &p).expect("observe") {
+            obs.push(o.clone());
+        }
+        world.step(&drive);
+    }
+    obs
 }
 
 fn bench_forward(c: &mut Criterion) {

@@ -18,8 +18,9 @@
 use candle_core::Tensor;
 use candle_nn::VarBuilder;
 
-use super::config::{CONV_GEOMETRY, IMAGE_CHANNELS, IMAGE_SIDE, NetConfig};
-use super::kernel::{self, Activation, Matrix, Pair, Patches, Rows};
+use super::blocks::{self, BLOCK, BLOCK_LEN, BLOCKS, Distinct, IMAGE_BYTES};
+use super::config::{CONV_GEOMETRY, IMAGE_CHANNELS, NetConfig};
+use super::kernel::{self, Activation, Matrix, Pair, Patches, Rows, Subset};
 use crate::agent::action::ACTION_COUNT;
 use crate::agent::obs::{Obs, STACK};
 use crate::ego::sensors::OBS_LEN;
@@ -50,25 +51,30 @@ struct Conv {
     stride: usize,
 }
 
-/// Pixels per side of the first convolution's blocks: its stride, which divides its kernel
-/// and the image.
-const BLOCK: usize = CONV_GEOMETRY[0].1;
-const _: () = assert!(CONV_GEOMETRY[0].0.is_multiple_of(BLOCK) && IMAGE_SIDE.is_multiple_of(BLOCK));
-/// Values of one block: BLOCK x BLOCK pixels of every channel, ordered (py, px, c).
-const BLOCK_LEN: usize = BLOCK * BLOCK * IMAGE_CHANNELS;
-/// Blocks per side of the image.
-const BLOCKS: usize = IMAGE_SIDE / BLOCK;
-
 /// The camera stream and the buffers one image's pass reuses.
+///
+/// The first layer (two thirds of the stream's multiply-adds) computes each distinct patch
+/// once: a row's outputs depend on its values alone (the kernel's fixed order), so equal
+/// patches, half of them in the sky and on the asphalt, give equal bits and are copied. A
+/// block is numbered after its left or upper neighbour when their bytes are equal (equal
+/// blocks elsewhere only cost a second computation), a patch by its four blocks' numbers.
+/// (The second layer's patches are 9 in 10 distinct, the third's all: no gain there.)
 #[derive(Debug, Clone)]
 struct Convs {
     layers: Vec<Conv>,
-    /// The image in blocks, as [0, 1] floats.
+    /// The image in blocks, as bytes, then as [0, 1] floats.
+    bytes: Vec<u8>,
     blocks: Vec<f32>,
     /// Activations between layers (HWC), alternately written.
     acts: [Vec<f32>; 2],
-    /// Camera bytes as the network reads them.
-    unit: [f32; 256],
+    /// The blocks' numbers.
+    ids: Vec<u32>,
+    distinct: Distinct,
+    /// The first layer's patches' numbers, the position of the first patch of each
+    /// number, and their outputs.
+    numbers: Vec<u32>,
+    firsts: Vec<u32>,
+    computed: Vec<f32>,
 }
 
 impl Convs {
@@ -132,44 +138,43 @@ impl Convs {
         }
         Ok(Self {
             layers,
+            bytes: vec![0; BLOCKS * BLOCKS * BLOCK_LEN],
             blocks: vec![0.0; BLOCKS * BLOCKS * BLOCK_LEN],
             acts: [Vec::new(), Vec::new()],
-            unit: std::array::from_fn(|p| super::agent::pixel_to_unit(p as u8)),
+            ids: Vec::with_capacity(BLOCKS * BLOCKS),
+            distinct: Distinct::default(),
+            numbers: Vec::new(),
+            firsts: Vec::new(),
+            computed: Vec::new(),
         })
     }
 
     /// The features of one stacked image (`IMAGE_CHANNELS` planes of `IMAGE_SIDE`^2 bytes)
     /// into `out`, in HWC order (the model's `flatten_from(1)` of its NHWC output).
     fn features(&mut self, image: &[u8], out: &mut [f32]) -> Result<()> {
-        let plane = IMAGE_SIDE * IMAGE_SIDE;
-        if image.len() != plane * IMAGE_CHANNELS {
+        if image.len() != IMAGE_BYTES {
             return Err(forward_error(format!(
-                "a camera stack of {} bytes, not {}",
-                image.len(),
-                plane * IMAGE_CHANNELS
+                "a camera stack of {} bytes, not {IMAGE_BYTES}",
+                image.len()
             )));
         }
-        // Block by block, each pixel's channels gathered from the planes: contiguous writes.
-        let mut pixels = self.blocks.chunks_exact_mut(IMAGE_CHANNELS);
-        for by in 0..BLOCKS {
-            for bx in 0..BLOCKS {
-                for py in 0..BLOCK {
-                    let row = (by * BLOCK + py) * IMAGE_SIDE + bx * BLOCK;
-                    for at in row..row + BLOCK {
-                        let Some(dst) = pixels.next() else { break };
-                        for (c, v) in dst.iter_mut().enumerate() {
-                            *v = self.unit[usize::from(image[c * plane + at])];
-                        }
-                    }
-                }
-            }
-        }
+        self.blocked(image);
+        let Self {
+            layers,
+            blocks,
+            acts: [a, b],
+            ids,
+            distinct,
+            numbers,
+            firsts,
+            computed,
+            ..
+        } = self;
         let (mut side, mut channels) = (BLOCKS, BLOCK_LEN);
-        let last = self.layers.len() - 1;
-        for (i, layer) in self.layers.iter().enumerate() {
-            let [a, b] = &mut self.acts;
+        let last = layers.len() - 1;
+        for (i, layer) in layers.iter().enumerate() {
             let (src, dst): (&[f32], &mut Vec<f32>) = match i {
-                0 => (&self.blocks, a),
+                0 => (blocks, a),
                 _ if i % 2 == 1 => (&a[..], b),
                 _ => (&b[..], a),
             };
@@ -180,19 +185,76 @@ impl Convs {
                 kernel: layer.kernel,
                 stride: layer.stride,
             };
-            let len = patches.count() * layer.bias.len();
+            let (o, n) = (patches.out(), layer.bias.len());
             let dst: &mut [f32] = if i == last {
                 &mut *out
             } else {
-                dst.resize(len, 0.0);
+                dst.resize(o * o * n, 0.0);
                 dst
             };
-            kernel::linear(&patches, &layer.weight, &layer.bias, Activation::Relu, dst)
-                .map_err(forward_error)?;
-            side = patches.out();
-            channels = layer.bias.len();
+            let (w, bias) = (&layer.weight, &layer.bias);
+            if i > 0 {
+                kernel::linear(&patches, w, bias, Activation::Relu, dst).map_err(forward_error)?;
+            } else {
+                // The first layer's patches, numbered by their blocks' numbers: each
+                // distinct one computed once, then copied to its every position.
+                distinct.clear(o * o);
+                firsts.clear();
+                numbers.clear();
+                for p in 0..o * o {
+                    let at = p / o * BLOCKS + p % o;
+                    let key = [ids[at], ids[at + 1], ids[at + BLOCKS], ids[at + BLOCKS + 1]];
+                    let (id, new) = distinct.id(key);
+                    if new {
+                        firsts.push(p as u32);
+                    }
+                    numbers.push(id);
+                }
+                computed.resize(firsts.len() * n, 0.0);
+                let rows = Subset {
+                    inner: &patches,
+                    rows: firsts,
+                };
+                kernel::linear(&rows, w, bias, Activation::Relu, computed)
+                    .map_err(forward_error)?;
+                for (d, &id) in dst.chunks_exact_mut(n).zip(numbers.iter()) {
+                    d.copy_from_slice(&computed[id as usize * n..][..n]);
+                }
+            }
+            side = o;
+            channels = n;
         }
         Ok(())
+    }
+
+    /// The image cut into blocks, the blocks numbered and converted to floats, a block equal to its left or upper
+    /// neighbour copied from it.
+    fn blocked(&mut self, image: &[u8]) {
+        blocks::gather(image, &mut self.bytes);
+        let ids = &mut self.ids;
+        ids.clear();
+        for i in 0..BLOCKS * BLOCKS {
+            let block = |j: usize| &self.bytes[j * BLOCK_LEN..][..BLOCK_LEN];
+            let same = |j: usize| block(j) == block(i);
+            let id = if i % BLOCKS > 0 && same(i - 1) {
+                ids[i - 1]
+            } else if i >= BLOCKS && same(i - BLOCKS) {
+                ids[i - BLOCKS]
+            } else {
+                i as u32
+            };
+            ids.push(id);
+            let at = i * BLOCK_LEN;
+            if id as usize == i {
+                // Arithmetic rather than a table, so it vectorises.
+                for (f, &v) in self.blocks[at..at + BLOCK_LEN].iter_mut().zip(block(i)) {
+                    *f = super::agent::pixel_to_unit(v);
+                }
+            } else {
+                let from = id as usize * BLOCK_LEN;
+                self.blocks.copy_within(from..from + BLOCK_LEN, at);
+            }
+        }
     }
 }
 
@@ -461,6 +523,8 @@ mod tests {
     use super::*;
     use crate::agent::obs::IMAGE_LEN;
     use crate::network::QNetwork;
+    use crate::network::agent::pixel_to_unit;
+    use crate::network::config::IMAGE_SIDE;
     use crate::network::config::{NetConfig, Preset};
 
     fn observations(n: usize, camera: bool, seed: u64) -> Vec<Obs> {
@@ -510,6 +574,91 @@ mod tests {
                 start += size;
             }
             assert_eq!(start, obs.len());
+        }
+    }
+
+    /// An image with the sky's and the road's repetition: bands of one colour per plane,
+    /// a few random blocks, one block copied far from its original (numbered apart), one
+    /// column of blocks equal only to the block above.
+    fn banded(seed: u64) -> Vec<u8> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let side = IMAGE_SIDE;
+        let mut image = vec![0u8; IMAGE_BYTES];
+        for (c, plane) in image.chunks_exact_mut(side * side).enumerate() {
+            for (y, row) in plane.chunks_exact_mut(side).enumerate() {
+                row.fill((y / 12 * 40 + c * 7) as u8);
+            }
+        }
+        let block = |image: &mut [u8], bx: usize, by: usize, v: &dyn Fn(usize) -> u8| {
+            for (c, plane) in image.chunks_exact_mut(side * side).enumerate() {
+                for py in 0..BLOCK {
+                    for px in 0..BLOCK {
+                        let at = (by * BLOCK + py) * side + bx * BLOCK + px;
+                        plane[at] = v(c * 16 + py * 4 + px);
+                    }
+                }
+            }
+        };
+        let noise: Vec<u8> = (0..BLOCK_LEN).map(|_| rng.random()).collect();
+        for k in 0..12 {
+            let (bx, by) = (rng.random_range(0..BLOCKS), rng.random_range(0..BLOCKS));
+            block(&mut image, bx, by, &|i| noise[i].wrapping_add(k));
+        }
+        block(&mut image, 2, 3, &|i| noise[i]);
+        block(&mut image, 17, 15, &|i| noise[i]);
+        for by in 5..9 {
+            block(&mut image, 11, by, &|i| noise[(i + 5) % BLOCK_LEN]);
+        }
+        image
+    }
+
+    /// Copying the first layer's repeated patches gives the features, bit for bit, of
+    /// computing every patch (each layer straight through the kernel, as before the
+    /// copying), and the copying happens: the test's images repeat most patches.
+    #[test]
+    fn repeated_patches_are_computed_once_to_the_same_bits() {
+        let dev = Device::Cpu;
+        let cfg = Preset::Cpu.net();
+        let (_, map) = QNetwork::init(&cfg, 4, &dev).unwrap();
+        let vb = VarBuilder::from_varmap(&map, DType::F32, &dev);
+        let mut convs = Convs::new(&vb, cfg.conv.unwrap()).unwrap();
+        let len = cfg.image_features();
+        for seed in 0..4 {
+            let image = banded(seed);
+            let mut fast = vec![0f32; len];
+            convs.features(&image, &mut fast).unwrap();
+            let patches = (BLOCKS - 1) * (BLOCKS - 1);
+            assert!(
+                convs.firsts.len() < patches / 2,
+                "{} of {patches}",
+                convs.firsts.len()
+            );
+
+            let mut bytes = vec![0; IMAGE_BYTES];
+            blocks::gather(&image, &mut bytes);
+            let mut x: Vec<f32> = bytes.iter().map(|&b| pixel_to_unit(b)).collect();
+            let (mut side, mut channels) = (BLOCKS, BLOCK_LEN);
+            for layer in &convs.layers {
+                let patches = Patches {
+                    image: &x,
+                    side,
+                    channels,
+                    kernel: layer.kernel,
+                    stride: layer.stride,
+                };
+                let mut y = vec![0f32; patches.count() * layer.bias.len()];
+                kernel::linear(
+                    &patches,
+                    &layer.weight,
+                    &layer.bias,
+                    Activation::Relu,
+                    &mut y,
+                )
+                .unwrap();
+                (side, channels) = (patches.out(), layer.bias.len());
+                x = y;
+            }
+            assert_eq!(bits(&fast), bits(&x), "image {seed}");
         }
     }
 

@@ -131,6 +131,28 @@ impl Rows for Patches<'_> {
     }
 }
 
+/// Some rows of another matrix, in the order `rows` lists them.
+#[derive(Debug, Clone, Copy)]
+pub struct Subset<'a, R> {
+    pub inner: &'a R,
+    pub rows: &'a [u32],
+}
+
+impl<R: Rows> Rows for Subset<'_, R> {
+    fn count(&self) -> usize {
+        self.rows.len()
+    }
+
+    fn segments(&self) -> usize {
+        self.inner.segments()
+    }
+
+    #[inline(always)]
+    fn segment(&self, r: usize, s: usize) -> &[f32] {
+        self.inner.segment(self.rows[r] as usize, s)
+    }
+}
+
 /// What follows the bias.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Activation {

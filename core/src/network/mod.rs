@@ -5,6 +5,7 @@
 
 pub mod agent;
 pub mod batch;
+pub mod blocks;
 pub mod config;
 pub mod conv;
 pub mod kernel;
