@@ -1,6 +1,6 @@
 //! The inference forward pass ([`BatchNet`]): one observation (`simulate`, the page) and a
-//! lockstep batch of 32 (`ecodrive eval`), for the shipped policy's shape (`cpu`) and the
-//! `vector` preset. `cargo bench -p ecodrive-core --features nn --bench network`.
+//! lockstep batch of 32 (`ecodrive eval`), for the shipped policy itself, freshly
+//! initialised networks of its shape (`cpu`) and of the `vector` preset. `cargo bench -p ecodrive-core --features nn --bench network`.
 //!
 //! The observations are the camera's real stacks along a run (the first convolution
 //! computes each distinct patch once, so noise images would time another workload).
@@ -11,7 +11,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use ecodrive_core::agent::Obs;
 use ecodrive_core::agent::obs::Observer;
 use ecodrive_core::ego::sensors::perceive;
-use ecodrive_core::network::{BatchNet, Preset, QNetwork};
+use ecodrive_core::network::{BatchNet, Preset, QNetwork, Weights};
 use ecodrive_core::world::{EgoCommand, World};
 use ecodrive_core::{Scenario, WorldConfig};
 use rand::SeedableRng;
@@ -42,19 +42,34 @@ fn observations(n: usize, camera: bool) -> Vec<Obs> {
     obs
 }
 
+/// The shipped policy (`www/policy/`), whose ReLU outputs are mostly zeros, unlike a
+/// freshly initialised network's.
+fn shipped() -> BatchNet {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../www/policy");
+    let read = |name: &str| std::fs::read(dir.join(name)).expect("the shipped policy");
+    let manifest = String::from_utf8(read("manifest.json")).expect("UTF-8");
+    let weights = read("policy.safetensors");
+    Weights::from_bytes(&manifest, &weights, &Device::Cpu)
+        .expect("the shipped policy loads")
+        .batch
+}
+
 fn bench_forward(c: &mut Criterion) {
     let dev = Device::Cpu;
     let mut group = c.benchmark_group("forward");
-    for preset in [Preset::Cpu, Preset::Vector] {
+    let nets = [Preset::Cpu, Preset::Vector].map(|preset| {
         let cfg = preset.net();
         let (_, map) = QNetwork::init(&cfg, 1, &dev).expect("init");
-        let mut net =
+        let net =
             BatchNet::new(&cfg, VarBuilder::from_varmap(&map, DType::F32, &dev)).expect("net");
-        let obs = observations(32, cfg.conv.is_some());
+        (preset.name(), net)
+    });
+    for (name, mut net) in [("shipped", shipped())].into_iter().chain(nets) {
+        let obs = observations(32, net.uses_camera());
         for size in [1usize, 32] {
             let batch: Vec<&Obs> = obs[..size].iter().collect();
             group.throughput(Throughput::Elements(size as u64));
-            group.bench_function(format!("{}_x{size}", preset.name()), |b| {
+            group.bench_function(format!("{name}_x{size}"), |b| {
                 b.iter(|| net.q_values(&batch).expect("forward"))
             });
         }

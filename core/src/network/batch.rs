@@ -14,13 +14,17 @@
 //!   side by side with `[W_ih W_hh]`, biases summed once;
 //! - the two dense streams: their first layers (which read the same features) as one
 //!   product, the camera features and the LSTM's state read in place as one row.
+//!
+//! Two shortcuts keep the bits: the first convolution computes each distinct patch once
+//! ([`Convs`]), and every layer but that one skips zero inputs when they are most of its
+//! input ([`kernel::Layer::apply`]; a trained network's ReLU outputs are 85-96 % zeros).
 
 use candle_core::Tensor;
 use candle_nn::VarBuilder;
 
 use super::blocks::{self, BLOCK, BLOCK_LEN, BLOCKS, Distinct, IMAGE_BYTES};
 use super::config::{CONV_GEOMETRY, IMAGE_CHANNELS, NetConfig};
-use super::kernel::{self, Activation, Matrix, Pair, Patches, Rows, Subset};
+use super::kernel::{self, Activation, Layer, Matrix, Pair, Patches, Rows, Subset};
 use crate::agent::action::ACTION_COUNT;
 use crate::agent::obs::{Obs, STACK};
 use crate::ego::sensors::OBS_LEN;
@@ -44,8 +48,7 @@ fn values(t: &Tensor) -> Result<Vec<f32>> {
 /// One convolution, its weight as `[out, depth]` rows in its patches' order.
 #[derive(Debug, Clone)]
 struct Conv {
-    weight: Vec<f32>,
-    bias: Vec<f32>,
+    layer: Layer,
     /// Kernel and stride over the layer's input (for the first layer, over the blocks).
     kernel: usize,
     stride: usize,
@@ -111,8 +114,7 @@ impl Convs {
                     }
                 }
                 layers.push(Conv {
-                    weight,
-                    bias,
+                    layer: Layer::new(weight, bias),
                     kernel: taps,
                     stride: 1,
                 });
@@ -128,8 +130,7 @@ impl Convs {
                     }
                 }
                 layers.push(Conv {
-                    weight,
-                    bias,
+                    layer: Layer::new(weight, bias),
                     kernel,
                     stride,
                 });
@@ -172,7 +173,7 @@ impl Convs {
         } = self;
         let (mut side, mut channels) = (BLOCKS, BLOCK_LEN);
         let last = layers.len() - 1;
-        for (i, layer) in layers.iter().enumerate() {
+        for (i, conv) in layers.iter().enumerate() {
             let (src, dst): (&[f32], &mut Vec<f32>) = match i {
                 0 => (blocks, a),
                 _ if i % 2 == 1 => (&a[..], b),
@@ -182,19 +183,22 @@ impl Convs {
                 image: src,
                 side,
                 channels,
-                kernel: layer.kernel,
-                stride: layer.stride,
+                kernel: conv.kernel,
+                stride: conv.stride,
             };
-            let (o, n) = (patches.out(), layer.bias.len());
+            let layer = &conv.layer;
+            let (o, n) = (patches.out(), layer.outputs());
             let dst: &mut [f32] = if i == last {
                 &mut *out
             } else {
                 dst.resize(o * o * n, 0.0);
                 dst
             };
-            let (w, bias) = (&layer.weight, &layer.bias);
             if i > 0 {
-                kernel::linear(&patches, w, bias, Activation::Relu, dst).map_err(forward_error)?;
+                // After a ReLU: mostly zeros, taken by the sparse product.
+                layer
+                    .apply(&patches, Activation::Relu, dst)
+                    .map_err(forward_error)?;
             } else {
                 // The first layer's patches, numbered by their blocks' numbers: each
                 // distinct one computed once, then copied to its every position.
@@ -215,6 +219,8 @@ impl Convs {
                     inner: &patches,
                     rows: firsts,
                 };
+                // Pixels, seldom zero: the dense product without counting them.
+                let (w, bias) = (&layer.weight, &layer.bias);
                 kernel::linear(&rows, w, bias, Activation::Relu, computed)
                     .map_err(forward_error)?;
                 for (d, &id) in dst.chunks_exact_mut(n).zip(numbers.iter()) {
@@ -262,8 +268,7 @@ impl Convs {
 /// the two biases summed.
 #[derive(Debug, Clone)]
 struct Lstm {
-    weight: Vec<f32>,
-    bias: Vec<f32>,
+    layer: Layer,
     hidden: usize,
 }
 
@@ -315,8 +320,7 @@ impl Lstm {
             .map(|(a, b)| a + b)
             .collect();
         Ok(Self {
-            weight,
-            bias,
+            layer: Layer::new(weight, bias),
             hidden,
         })
     }
@@ -332,14 +336,10 @@ impl Lstm {
                 step,
                 h: Matrix::new(&h, n),
             };
-            kernel::linear(
-                &rows,
-                &self.weight,
-                &self.bias,
-                Activation::None,
-                &mut gates,
-            )
-            .map_err(forward_error)?;
+            // The first step's hidden state is zero: the sparse product skips it.
+            self.layer
+                .apply(&rows, Activation::None, &mut gates)
+                .map_err(forward_error)?;
             kernel::lstm_cells(&gates, &mut h, &mut c, n);
         }
         Ok(h)
@@ -348,26 +348,25 @@ impl Lstm {
 
 /// A linear layer: `[out, in]` weight rows and bias.
 #[derive(Debug, Clone)]
-struct Dense {
-    weight: Vec<f32>,
-    bias: Vec<f32>,
-}
+struct Dense(Layer);
 
 impl Dense {
     fn new(vb: VarBuilder, inp: usize, out: usize) -> Result<Self> {
-        Ok(Self {
-            weight: values(&vb.get((out, inp), "weight").map_err(weights_error)?)?,
-            bias: values(&vb.get(out, "bias").map_err(weights_error)?)?,
-        })
+        Ok(Self(Layer::new(
+            values(&vb.get((out, inp), "weight").map_err(weights_error)?)?,
+            values(&vb.get(out, "bias").map_err(weights_error)?)?,
+        )))
     }
 
     fn outputs(&self) -> usize {
-        self.bias.len()
+        self.0.outputs()
     }
 
+    /// The camera's features and the hidden layers' inputs are ReLU outputs, mostly
+    /// zeros: the sparse product takes them.
     fn forward(&self, x: &impl Rows, act: Activation) -> Result<Vec<f32>> {
         let mut y = vec![0f32; x.count() * self.outputs()];
-        kernel::linear(x, &self.weight, &self.bias, act, &mut y).map_err(forward_error)?;
+        self.0.apply(x, act, &mut y).map_err(forward_error)?;
         Ok(y)
     }
 }
@@ -399,10 +398,10 @@ impl Streams {
         let (mut value, mut advantage) = (stream("value", 1)?, stream("advantage", ACTION_COUNT)?);
         let (v, a) = (value.remove(0), advantage.remove(0));
         let value_width = v.outputs();
-        let first = Dense {
-            weight: [v.weight, a.weight].concat(),
-            bias: [v.bias, a.bias].concat(),
-        };
+        let first = Dense(Layer::new(
+            [v.0.weight, a.0.weight].concat(),
+            [v.0.bias, a.0.bias].concat(),
+        ));
         Ok(Self {
             first,
             value_width,
@@ -612,9 +611,9 @@ mod tests {
         image
     }
 
-    /// Copying the first layer's repeated patches gives the features, bit for bit, of
-    /// computing every patch (each layer straight through the kernel, as before the
-    /// copying), and the copying happens: the test's images repeat most patches.
+    /// Copying the first layer's repeated patches (and the sparse product of the others)
+    /// gives the features, bit for bit, of computing every patch by the dense product, and
+    /// the copying happens: the test's images repeat most patches.
     #[test]
     fn repeated_patches_are_computed_once_to_the_same_bits() {
         let dev = Device::Cpu;
@@ -638,24 +637,18 @@ mod tests {
             blocks::gather(&image, &mut bytes);
             let mut x: Vec<f32> = bytes.iter().map(|&b| pixel_to_unit(b)).collect();
             let (mut side, mut channels) = (BLOCKS, BLOCK_LEN);
-            for layer in &convs.layers {
+            for conv in &convs.layers {
                 let patches = Patches {
                     image: &x,
                     side,
                     channels,
-                    kernel: layer.kernel,
-                    stride: layer.stride,
+                    kernel: conv.kernel,
+                    stride: conv.stride,
                 };
-                let mut y = vec![0f32; patches.count() * layer.bias.len()];
-                kernel::linear(
-                    &patches,
-                    &layer.weight,
-                    &layer.bias,
-                    Activation::Relu,
-                    &mut y,
-                )
-                .unwrap();
-                (side, channels) = (patches.out(), layer.bias.len());
+                let (w, bias) = (&conv.layer.weight, &conv.layer.bias);
+                let mut y = vec![0f32; patches.count() * bias.len()];
+                kernel::linear(&patches, w, bias, Activation::Relu, &mut y).unwrap();
+                (side, channels) = (patches.out(), bias.len());
                 x = y;
             }
             assert_eq!(bits(&fast), bits(&x), "image {seed}");

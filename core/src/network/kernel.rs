@@ -10,6 +10,8 @@
 //!
 //! Tiles of [`TILE_ROWS`] input rows by [`TILE_OUTS`] weight rows share their loads, with
 //! the weight rows outermost so a tile's weights stay in cache across the whole batch.
+//! Inputs that are mostly zeros (a trained network's ReLU outputs) go through
+//! [`linear_sparse`] instead, which skips the zeros and gives the same bits.
 
 use std::array;
 
@@ -329,6 +331,170 @@ fn accumulate<const R: usize, const C: usize>(
     }
 }
 
+/// A layer's weights for both products: rows `[n, depth]` for [`linear`] and, when every
+/// weight is finite, their transpose `[depth, n]` for [`linear_sparse`].
+#[derive(Debug, Clone)]
+pub struct Layer {
+    pub weight: Vec<f32>,
+    pub bias: Vec<f32>,
+    transposed: Option<Vec<f32>>,
+}
+
+/// Whether the sparse product is the faster for `nonzero` of `values` inputs into `n`
+/// outputs. In cycles per row, about: dense, half a cycle per 8-wide multiply-add (tiles
+/// share their loads); sparse, a cycle per input to find the nonzero ones, then a cycle
+/// and a half per 8-wide multiply-add (the accumulators are loaded and stored). So it pays
+/// for wide layers below about a third nonzero (the shipped network's camera features are
+/// 4 % nonzero, the LSTM's first step's hidden state is zero) and for 32 outputs below a
+/// sixth (its second and third convolutions' inputs: 15 % and 10 %).
+fn sparse_pays(nonzero: usize, values: usize, n: usize) -> bool {
+    let (nonzero, values, vectors) = (nonzero as f32, values as f32, (n / LANES) as f32);
+    values + 1.5 * nonzero * vectors < 0.5 * values * vectors
+}
+
+impl Layer {
+    /// The layer of `weight` rows `[n, depth]` (`n = bias.len()`).
+    pub fn new(weight: Vec<f32>, bias: Vec<f32>) -> Self {
+        let n = bias.len();
+        let transposed = (n > 0 && weight.iter().all(|w| w.is_finite())).then(|| {
+            let depth = weight.len() / n;
+            let mut t = vec![0f32; weight.len()];
+            for (o, row) in weight.chunks_exact(depth).enumerate() {
+                for (k, &w) in row.iter().enumerate() {
+                    t[k * n + o] = w;
+                }
+            }
+            t
+        });
+        Self {
+            weight,
+            bias,
+            transposed,
+        }
+    }
+
+    pub fn outputs(&self) -> usize {
+        self.bias.len()
+    }
+
+    /// `out = act(x w^T + bias)` as [`linear`] computes it, by the sparse product when few
+    /// of `x`'s values are nonzero: the same bits either way, so the choice only moves
+    /// the time.
+    pub fn apply(&self, x: &impl Rows, act: Activation, out: &mut [f32]) -> Result<(), String> {
+        if let Some(t) = &self.transposed {
+            // The share of zeros from at most 8 rows spread over the batch (a convolution's
+            // patches overlap: counting them all would cost a good part of the product).
+            let (mut values, mut nonzero) = (0usize, 0usize);
+            let rows = x.count();
+            for r in (0..rows).step_by(rows.div_ceil(8).max(1)) {
+                for s in 0..x.segments() {
+                    let seg = x.segment(r, s);
+                    values += seg.len();
+                    nonzero += seg.iter().filter(|&&v| v != 0.0).count();
+                }
+            }
+            if sparse_pays(nonzero, values, self.bias.len()) {
+                return linear_sparse(x, t, &self.bias, act, out);
+            }
+        }
+        linear(x, &self.weight, &self.bias, act, out)
+    }
+}
+
+/// [`linear`] over inputs that are mostly zero, from the transposed weight `wt [depth, n]`,
+/// the same bits for finite weights: each nonzero input adds its products with all the
+/// outputs' weights at once into the accumulators of its lane (its index in its segment
+/// modulo [`LANES`], in order, as [`linear`] adds it), and a zero input is skipped. That
+/// changes nothing: its products are +-0, a lane starts at +0 and a sum is -0 only when
+/// both terms are, so no lane is ever -0, and adding +-0 to anything else leaves it as it
+/// is.
+pub fn linear_sparse(
+    x: &impl Rows,
+    wt: &[f32],
+    bias: &[f32],
+    act: Activation,
+    out: &mut [f32],
+) -> Result<(), String> {
+    let (rows, n) = (x.count(), bias.len());
+    let depth: usize = match rows {
+        0 => 0,
+        _ => (0..x.segments()).map(|s| x.segment(0, s).len()).sum(),
+    };
+    if rows == 0 || n == 0 || wt.len() != n * depth || out.len() < rows * n {
+        return Err(format!(
+            "a sparse product of {rows} rows of {depth} by {} weights into {} for {n} outputs",
+            wt.len(),
+            out.len()
+        ));
+    }
+    let p = Sparse { wt, bias, act };
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU was just checked to have AVX2.
+        unsafe { sparse_avx2(&p, x, out) };
+        return Ok(());
+    }
+    p.run(x, out);
+    Ok(())
+}
+
+/// [`Sparse::run`] compiled for AVX2 (as [`run_avx2`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn sparse_avx2(p: &Sparse, x: &impl Rows, out: &mut [f32]) {
+    p.run(x, out)
+}
+
+/// One sparse product's weights.
+struct Sparse<'a> {
+    wt: &'a [f32],
+    bias: &'a [f32],
+    act: Activation,
+}
+
+impl Sparse<'_> {
+    #[inline(always)]
+    fn run(&self, x: &impl Rows, out: &mut [f32]) {
+        let n = self.bias.len();
+        let mut acc = vec![0f32; LANES * n];
+        let mut nonzero: Vec<u32> = Vec::new();
+        for (r, out) in out.chunks_exact_mut(n).take(x.count()).enumerate() {
+            acc.fill(0.0);
+            let mut at = 0;
+            for s in 0..x.segments() {
+                let seg = x.segment(r, s);
+                // The nonzero inputs' indices, listed without a branch per input (which
+                // would be mispredicted at every nonzero one).
+                nonzero.resize(seg.len(), 0);
+                let mut count = 0;
+                for (i, &v) in seg.iter().enumerate() {
+                    nonzero[count] = i as u32;
+                    count += usize::from(v != 0.0);
+                }
+                for &i in &nonzero[..count] {
+                    let (i, v) = (i as usize, seg[i as usize]);
+                    let lane = &mut acc[i % LANES * n..][..n];
+                    for (a, &w) in lane.iter_mut().zip(&self.wt[(at + i) * n..][..n]) {
+                        *a += v * w;
+                    }
+                }
+                at += seg.len();
+            }
+            // The lanes' fixed tree ([`sum_lanes`]) for all the outputs at once.
+            let l: [&[f32]; LANES] = std::array::from_fn(|k| &acc[k * n..][..n]);
+            for (o, y) in out.iter_mut().enumerate() {
+                let v = ((l[0][o] + l[1][o]) + (l[2][o] + l[3][o]))
+                    + ((l[4][o] + l[5][o]) + (l[6][o] + l[7][o]))
+                    + self.bias[o];
+                *y = match self.act {
+                    Activation::None => v,
+                    Activation::Relu => v.max(0.0),
+                };
+            }
+        }
+    }
+}
+
 /// One LSTM step's update of `h` and `c` (`[B, n]` each) from the gates `[B, 4n]` in
 /// PyTorch's order (input, forget, cell, output): `c = f c + i g`, `h = o tanh(c)`.
 pub fn lstm_cells(gates: &[f32], h: &mut [f32], c: &mut [f32], n: usize) {
@@ -475,6 +641,75 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The sparse product gives the dense one's bits, on inputs with zeros (both signs) in
+    /// runs and alone, segments with and without a tail, and every activation; and a layer
+    /// takes it only for mostly-zero inputs, and never with a non-finite weight.
+    #[test]
+    fn the_sparse_product_is_the_dense_ones_bits() {
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        for (rows, n, lens, zeros) in [
+            (1, 1, [8, 0], 0.5),
+            (7, 13, [141, 0], 0.9),
+            (5, 32, [64, 64], 0.85),
+            (3, 37, [1152, 128], 0.96),
+            (4, 9, [13, 21], 1.0),
+        ] {
+            let depth: usize = lens.iter().sum();
+            let mut x = random(rows * depth, &mut rng);
+            for v in x.iter_mut() {
+                if rng.random_range(0.0..1.0) < zeros {
+                    *v = if rng.random() { 0.0 } else { -0.0 };
+                }
+            }
+            // A run of zeros long enough to leave whole lanes untouched.
+            x[..depth.min(40)].fill(0.0);
+            let layer = Layer::new(random(n * depth, &mut rng), random(n, &mut rng));
+            let a = Matrix {
+                data: &x,
+                stride: depth,
+                offset: 0,
+                len: lens[0],
+            };
+            let b = Matrix {
+                data: &x,
+                stride: depth,
+                offset: lens[0],
+                len: lens[1],
+            };
+            for act in [Activation::None, Activation::Relu] {
+                let mut dense = vec![0f32; rows * n];
+                let mut sparse = vec![1f32; rows * n];
+                let t = layer.transposed.as_deref().unwrap();
+                if lens[1] == 0 {
+                    let x = Matrix::new(&x, depth);
+                    linear(&x, &layer.weight, &layer.bias, act, &mut dense).unwrap();
+                    linear_sparse(&x, t, &layer.bias, act, &mut sparse).unwrap();
+                } else {
+                    let x = Pair { a, b };
+                    linear(&x, &layer.weight, &layer.bias, act, &mut dense).unwrap();
+                    linear_sparse(&x, t, &layer.bias, act, &mut sparse).unwrap();
+                }
+                let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&dense), bits(&sparse), "{rows}x{n}x{lens:?} {act:?}");
+            }
+        }
+        // Wide layers take it below about a third nonzero, 32 outputs below a sixth.
+        assert!(sparse_pays(400, 1280, 512) && !sparse_pays(500, 1280, 512));
+        assert!(sparse_pays(30, 256, 32) && !sparse_pays(50, 256, 32));
+        assert!(!sparse_pays(0, 13, 1));
+        let mut w = random(6, &mut rng);
+        assert!(Layer::new(w.clone(), vec![0.0; 2]).transposed.is_some());
+        w[3] = f32::INFINITY;
+        let layer = Layer::new(w, vec![0.0; 2]);
+        assert!(layer.transposed.is_none());
+        // All-zero input: the dense product's NaN (0 x inf), not the sparse one's 0.
+        let mut out = [0f32; 2];
+        layer
+            .apply(&Matrix::new(&[0.0; 3], 3), Activation::None, &mut out)
+            .unwrap();
+        assert!(out[1].is_nan(), "{out:?}");
     }
 
     #[test]
