@@ -2,7 +2,9 @@
 //! decision with the state it decided in, its 13 Q-values, the reward's terms and the
 //! discounted return that actually followed: what the network expected against what it
 //! got (docs/training.md, "The exit debt charged as it accrues", found a stopped car's
-//! Q-values this way).
+//! Q-values this way). With `--driver graph` (or `idm`, `oracle`) a baseline drives the
+//! run instead, rewarded as the network's training was: whether the reward prefers the
+//! baseline's trip to the network's, and what the network expects along it.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -14,7 +16,7 @@ use ecodrive_core::network::agent::argmax;
 use ecodrive_core::world::DT;
 use ecodrive_core::{Scenario, WorldConfig};
 
-use crate::cmd::policies::read_weights;
+use crate::cmd::policies::{PolicyName, make_policy, read_weights};
 use crate::cmd::simulate::with_demand;
 use crate::io::write_atomic;
 
@@ -37,6 +39,10 @@ pub struct Args {
     /// manifests do not record it).
     #[arg(long, default_value_t = 0.99)]
     gamma: f64,
+    /// A baseline that drives instead of the network (its decisions' actions are the
+    /// nearest of the 13; the Q-values are still the network's).
+    #[arg(long, value_enum)]
+    driver: Option<PolicyName>,
     /// CSV, one row per decision.
     #[arg(long)]
     out: PathBuf,
@@ -59,6 +65,9 @@ pub fn run(args: Args) -> Result<()> {
     if !(args.gamma > 0.0 && args.gamma <= 1.0) {
         bail!("--gamma {} is not in (0, 1]", args.gamma);
     }
+    if args.driver == Some(PolicyName::Hrl) {
+        bail!("--driver is a baseline (idm, graph or oracle); the network drives without it");
+    }
     let mut weights = read_weights(&args.weights)?;
     let m = &weights.manifest;
     let mut world = WorldConfig::default();
@@ -68,6 +77,10 @@ pub fn run(args: Args) -> Result<()> {
     world.ego.decision_every =
         usize::try_from(m.decision_every).context("the manifest's decision_every")?;
     weights.scaling_for(&world)?;
+    let mut driver = args
+        .driver
+        .map(|name| make_policy(name, &world))
+        .transpose()?;
     let mut env = Env::new(EnvConfig {
         world,
         weights: m.reward,
@@ -88,8 +101,11 @@ pub fn run(args: Args) -> Result<()> {
             .q_values(&[&obs])?
             .first()
             .context("no Q-values")?;
-        let action = argmax(&q);
-        let step = env.step(action)?;
+        let step = match &mut driver {
+            Some(policy) => env.step_policy(policy.as_mut())?,
+            None => env.step(argmax(&q))?,
+        };
+        let action = step.info.action.index();
         rows.push(Row {
             t,
             x,
