@@ -233,8 +233,8 @@ impl Convs {
         Ok(())
     }
 
-    /// The image cut into blocks, the blocks numbered and converted to floats, a block equal to its left or upper
-    /// neighbour copied from it.
+    /// The image cut into blocks, the blocks numbered and converted to floats: a block
+    /// equal to its left or upper neighbour takes its number and is copied from it.
     fn blocked(&mut self, image: &[u8]) {
         blocks::gather(image, &mut self.bytes);
         let ids = &mut self.ids;

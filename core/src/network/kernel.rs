@@ -356,7 +356,8 @@ impl Layer {
     /// The layer of `weight` rows `[n, depth]` (`n = bias.len()`).
     pub fn new(weight: Vec<f32>, bias: Vec<f32>) -> Self {
         let n = bias.len();
-        let transposed = (n > 0 && weight.iter().all(|w| w.is_finite())).then(|| {
+        let fits = n > 0 && !weight.is_empty() && weight.len().is_multiple_of(n);
+        let transposed = (fits && weight.iter().all(|w| w.is_finite())).then(|| {
             let depth = weight.len() / n;
             let mut t = vec![0f32; weight.len()];
             for (o, row) in weight.chunks_exact(depth).enumerate() {
@@ -811,6 +812,15 @@ mod tests {
             &mut out[..3],
         );
         assert!(err.is_err());
+        // A layer whose weights do not fit its outputs errs on both products.
+        let layer = Layer::new(vec![1.0; 15], vec![0.0; 2]);
+        assert!(layer.transposed.is_none());
+        let zeros = Matrix::new(&[0.0; 16], 8);
+        let err = layer.apply(&zeros, Activation::None, &mut out);
+        assert!(err.unwrap_err().contains("2 outputs"));
+        let err = linear_sparse(&zeros, &[1.0; 15], &[0.0; 2], Activation::None, &mut out);
+        assert!(err.unwrap_err().contains("sparse product"));
+        assert!(Layer::new(Vec::new(), vec![0.0; 2]).transposed.is_none());
     }
 
     #[test]
