@@ -3,7 +3,8 @@
 # network's own greedy trip against the trips IDM and Graph drive on the same runs
 # (`ecodrive qvalues --driver`), over the 30 scenarios x traffic seeds FROM..TO. Per driver:
 # decisions per trip; the reward per trip (undiscounted) and per decision; the discounted
-# return from the first decision (gamma 0.99, as trained) and the network's estimate of it
+# return from the first decision (gamma $GAMMA, 0.99 by default: the training's) and the
+# network's estimate of it
 # (the Q-value of the first action); then each term's sum over a trip before its weight
 # (velocity, energy, time, lane change, danger, R_GP), from which the reward of other
 # weights follows without a run. If a baseline's trip earns more than the network's, the
@@ -22,7 +23,7 @@ for driver in network idm graph; do
   for seed in $(seq "$from" "$to"); do
     for sc in $scenarios; do
       "$bin" qvalues --weights "$weights" --scenario "$sc" --seed "$seed" "${extra[@]}" \
-        --out "$tmp/q.csv" 2>/dev/null
+        --gamma "${GAMMA:-0.99}" --out "$tmp/q.csv" 2>/dev/null
       # Columns: q_action 7, return 8, reward 9, then the six terms 10-15.
       awk -F, 'NR==2{g=$8; q=$7} NR>1{k++; for (i=9; i<=15; i++) s[i]+=$i}
         END{printf "%d %f %f", k, g, q; for (i=9; i<=15; i++) printf " %f", s[i]; print ""}' "$tmp/q.csv"
