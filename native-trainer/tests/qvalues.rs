@@ -11,39 +11,75 @@ fn policy() -> String {
     p.to_str().unwrap().to_string()
 }
 
-#[test]
-fn the_greedy_run_with_q_values_is_the_run_simulate_drives() {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("qvalues");
+/// The CSV's header and its rows as numbers.
+struct Csv {
+    header: Vec<String>,
+    rows: Vec<Vec<f64>>,
+}
+
+impl Csv {
+    fn col(&self, name: &str) -> usize {
+        self.header.iter().position(|h| h == name).unwrap()
+    }
+
+    /// Whether row `r`'s action is the argmax (the first on ties) of its 13 Q-values.
+    fn greedy(&self, r: &[f64]) -> bool {
+        let q = &r[self.col("q0")..][..13];
+        let best = (0..13).fold(0, |b, a| if q[a] > q[b] { a } else { b });
+        r[self.col("action")] as usize == best
+    }
+}
+
+/// Runs `qvalues` with `qvalues_args` and `simulate --metrics` with `simulate_args` on the
+/// same `run` (scenario and seed), checks they drive the same trip (the energy and travel
+/// time `qvalues` reports are `simulate`'s), and returns the rows and the travel time.
+fn same_trip_as_simulate(
+    name: &str,
+    run: &[&str],
+    qvalues_args: &[&str],
+    simulate_args: &[&str],
+) -> (Csv, f64) {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
     std::fs::create_dir_all(&dir).unwrap();
     let (q_csv, t_csv) = (dir.join("q.csv"), dir.join("t.csv"));
     let (q_csv, t_csv) = (q_csv.to_str().unwrap(), t_csv.to_str().unwrap());
-    let base = [
-        "--weights",
-        &policy(),
-        "--scenario",
-        "C40S20",
-        "--seed",
-        "3",
-    ];
-    let run = common::ecodrive("qvalues", &[&base[..], &["--out", q_csv]].concat());
-    common::assert_ok(&run);
-    let said = String::from_utf8_lossy(&run.stderr).to_string();
-    let (energy, time) = simulated(&[&base[..], &["--policy", "hrl"]].concat(), t_csv);
+    let q = common::ecodrive("qvalues", &[run, qvalues_args, &["--out", q_csv]].concat());
+    common::assert_ok(&q);
+    let said = String::from_utf8_lossy(&q.stderr).to_string();
+    let sim = common::ecodrive(
+        "simulate",
+        &[run, simulate_args, &["--metrics", "--out", t_csv]].concat(),
+    );
+    common::assert_ok(&sim);
+    // The metrics row: ...,energy_kj (5),energy_regen_kj,travel_time_s (7),...
+    let text = String::from_utf8_lossy(&sim.stdout).to_string();
+    let row: Vec<&str> = text.lines().last().unwrap().split(',').collect();
+    let (energy, time): (f64, f64) = (row[5].parse().unwrap(), row[7].parse().unwrap());
     assert!(
         said.contains(&format!("completed ({energy:.1} kJ, {time:.2} s,")),
         "qvalues said {said:?}, simulate {energy} kJ / {time} s"
     );
-
-    let csv = std::fs::read_to_string(q_csv).unwrap();
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let (action, q_action, q0) = (col("action"), col("q_action"), col("q0"));
-    let rows: Vec<Vec<f64>> = lines
+    let text = std::fs::read_to_string(q_csv).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
         .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
         .collect();
+    (Csv { header, rows }, time)
+}
+
+#[test]
+fn the_greedy_run_with_q_values_is_the_run_simulate_drives() {
+    let weights = policy();
+    let (csv, time) = same_trip_as_simulate(
+        "qvalues",
+        &["--weights", &weights, "--scenario", "C40S20", "--seed", "3"],
+        &[],
+        &["--policy", "hrl"],
+    );
+    let rows = &csv.rows;
     // One row per decision: evenly spaced at the policy's interval over the whole trip.
-    let t = col("t_s");
+    let t = csv.col("t_s");
     let every = rows[1][t] - rows[0][t];
     assert!(every > 0.0);
     for pair in rows.windows(2) {
@@ -54,72 +90,28 @@ fn the_greedy_run_with_q_values_is_the_run_simulate_drives() {
         "{} rows of {every} s for {time} s",
         rows.len()
     );
-    for r in &rows {
-        let q = &r[q0..q0 + 13];
-        let best = (0..13).fold(0, |b, a| if q[a] > q[b] { a } else { b });
-        assert_eq!(r[action] as usize, best, "{r:?}");
-        assert_eq!(r[q_action], q[best]);
-        assert!(q.iter().all(|v| v.is_finite()));
+    let (action, q_action, q0) = (csv.col("action"), csv.col("q_action"), csv.col("q0"));
+    for r in rows {
+        assert!(csv.greedy(r), "{r:?}");
+        assert_eq!(r[q_action], r[q0 + r[action] as usize]);
+        assert!(r[q0..q0 + 13].iter().all(|v| v.is_finite()));
     }
-}
-
-/// The metrics `simulate --metrics` prints for `args`: energy (kJ) and travel time (s).
-fn simulated(args: &[&str], out: &str) -> (f64, f64) {
-    let sim = common::ecodrive("simulate", &[args, &["--metrics", "--out", out]].concat());
-    common::assert_ok(&sim);
-    // The metrics row: ...,energy_kj (5),energy_regen_kj,travel_time_s (7),...
-    let text = String::from_utf8_lossy(&sim.stdout).to_string();
-    let row: Vec<&str> = text.lines().last().unwrap().split(',').collect();
-    (row[5].parse().unwrap(), row[7].parse().unwrap())
 }
 
 #[test]
 fn a_baseline_driving_runs_the_trip_simulate_gives_it() {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("qvalues-driver");
-    std::fs::create_dir_all(&dir).unwrap();
-    let (q_csv, t_csv) = (dir.join("q.csv"), dir.join("t.csv"));
-    let (q_csv, t_csv) = (q_csv.to_str().unwrap(), t_csv.to_str().unwrap());
-    let (scenario, seed) = (["--scenario", "C40S20"], ["--seed", "3"]);
-    let run = common::ecodrive(
-        "qvalues",
-        &[
-            &["--weights", &policy(), "--driver", "graph", "--out", q_csv][..],
-            &scenario,
-            &seed,
-        ]
-        .concat(),
-    );
-    common::assert_ok(&run);
-    let said = String::from_utf8_lossy(&run.stderr).to_string();
-    let (energy, time) = simulated(
-        &[&["--policy", "graph"][..], &scenario, &seed].concat(),
-        t_csv,
-    );
-    assert!(
-        said.contains(&format!("completed ({energy:.1} kJ, {time:.2} s,")),
-        "qvalues said {said:?}, simulate {energy} kJ / {time} s"
+    let (csv, _) = same_trip_as_simulate(
+        "qvalues-driver",
+        &["--scenario", "C40S20", "--seed", "3"],
+        &["--weights", &policy(), "--driver", "graph"],
+        &["--policy", "graph"],
     );
     // Graph's trip is not the network's: the rows' actions are not all the Q-values' argmax.
-    let csv = std::fs::read_to_string(q_csv).unwrap();
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let (action, q0) = (col("action"), col("q0"));
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
-        .collect();
-    let greedy = rows
-        .iter()
-        .filter(|r| {
-            let q = &r[q0..q0 + 13];
-            let best = (0..13).fold(0, |b, a| if q[a] > q[b] { a } else { b });
-            r[action] as usize == best
-        })
-        .count();
+    let greedy = csv.rows.iter().filter(|r| csv.greedy(r)).count();
     assert!(
-        greedy < rows.len(),
+        greedy < csv.rows.len(),
         "{greedy} of {} rows greedy",
-        rows.len()
+        csv.rows.len()
     );
 }
 

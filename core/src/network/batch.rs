@@ -114,7 +114,8 @@ impl Convs {
                     }
                 }
                 layers.push(Conv {
-                    layer: Layer::new(weight, bias),
+                    // Pixels, seldom zero: the dense product only.
+                    layer: Layer::dense(weight, bias),
                     kernel: taps,
                     stride: 1,
                 });
@@ -219,9 +220,8 @@ impl Convs {
                     inner: &patches,
                     rows: firsts,
                 };
-                // Pixels, seldom zero: the dense product without counting them.
-                let (w, bias) = (&layer.weight, &layer.bias);
-                kernel::linear(&rows, w, bias, Activation::Relu, computed)
+                layer
+                    .apply(&rows, Activation::Relu, computed)
                     .map_err(forward_error)?;
                 for (d, &id) in dst.chunks_exact_mut(n).zip(numbers.iter()) {
                     d.copy_from_slice(&computed[id as usize * n..][..n]);

@@ -374,6 +374,16 @@ impl Layer {
         }
     }
 
+    /// The layer of `weight` rows for the dense product only: its inputs are seldom zero
+    /// (pixels), so [`Layer::apply`] neither counts them nor keeps a transpose.
+    pub fn dense(weight: Vec<f32>, bias: Vec<f32>) -> Self {
+        Self {
+            weight,
+            bias,
+            transposed: None,
+        }
+    }
+
     pub fn outputs(&self) -> usize {
         self.bias.len()
     }
