@@ -5,7 +5,7 @@
 use std::fmt;
 
 use crate::error::{Error, Result};
-use crate::world::Side;
+use crate::world::{EgoCommand, Side};
 
 /// Number of discrete actions.
 pub const ACTION_COUNT: usize = 13;
@@ -54,6 +54,28 @@ impl Action {
         FRACTIONS.get(self.index()).copied().unwrap_or(0.0)
     }
 
+    /// The acceleration action (0..=10) nearest to `fraction` of a_max (clamped to +-1;
+    /// a non-finite fraction keeps the speed).
+    pub fn nearest_accel(fraction: f64) -> Action {
+        if !fraction.is_finite() {
+            return Action::KEEP;
+        }
+        let k = ((1.0 - fraction.clamp(-1.0, 1.0)) * 5.0).round() as u8;
+        Action(k.min(LONGITUDINAL - 1))
+    }
+
+    /// The action nearest to a driver's command for one physics step: its lane change,
+    /// full braking for an emergency brake, else its acceleration rounded to the nearest
+    /// of the 11 levels of `a_max`. How a baseline's decision becomes a demonstration.
+    pub fn nearest(cmd: &EgoCommand, a_max: f64) -> Action {
+        match cmd.lane_change {
+            Some(Side::Left) => Action::LEFT,
+            Some(Side::Right) => Action::RIGHT,
+            None if cmd.emergency => Action::FULL_BRAKE,
+            None => Action::nearest_accel(cmd.accel / a_max),
+        }
+    }
+
     /// The lane change this action asks for, if any.
     pub fn lateral(self) -> Option<Side> {
         match self.0 {
@@ -94,6 +116,36 @@ mod tests {
         assert_eq!(Action::LEFT.lateral(), Some(Side::Left));
         assert_eq!(Action::RIGHT.lateral(), Some(Side::Right));
         assert!(Action::all().take(11).all(|a| a.lateral().is_none()));
+    }
+
+    #[test]
+    fn a_command_maps_to_the_nearest_action() {
+        let cmd = |accel, lane_change, emergency| EgoCommand {
+            accel,
+            lane_change,
+            emergency,
+        };
+        for (accel, want) in [
+            (3.0, 0),
+            (9.0, 0),
+            (0.0, 5),
+            (0.29, 5),
+            (-0.31, 6),
+            (-1.2, 7),
+            (-3.0, 10),
+            (-50.0, 10),
+            (f64::NAN, 5),
+        ] {
+            let got = Action::nearest(&cmd(accel, None, false), 3.0);
+            assert_eq!(got.index(), want, "{accel}");
+        }
+        let left = Action::nearest(&cmd(1.0, Some(Side::Left), false), 3.0);
+        let right = Action::nearest(&cmd(1.0, Some(Side::Right), true), 3.0);
+        let brake = Action::nearest(&cmd(1.0, None, true), 3.0);
+        assert_eq!(
+            (left, right, brake),
+            (Action::LEFT, Action::RIGHT, Action::FULL_BRAKE)
+        );
     }
 
     #[test]

@@ -332,7 +332,7 @@ impl Env {
                 // Lane 0 is the leftmost.
                 Some(true) => Action::LEFT,
                 Some(false) => Action::RIGHT,
-                None => nearest_accel(a / self.cfg.world.ego.max_accel),
+                None => Action::nearest_accel(a / self.cfg.world.ego.max_accel),
             }
         });
         let outcome = DecisionOutcome {
@@ -389,11 +389,4 @@ enum Driver<'a> {
     Raw,
     /// A whole policy ([`Env::step_policy`]).
     Policy(&'a mut dyn Policy),
-}
-
-/// The acceleration action (0..=10, steps of 0.2 a_max from +1 down to -1) nearest to
-/// `fraction` of a_max.
-fn nearest_accel(fraction: f64) -> Action {
-    let k = ((1.0 - fraction.clamp(-1.0, 1.0)) * 5.0).round() as usize;
-    Action::from_index(k).unwrap_or(Action::KEEP)
 }

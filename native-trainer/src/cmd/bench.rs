@@ -125,6 +125,7 @@ fn batch(cfg: &TrainConfig) -> Batch {
         rewards: r(n),
         not_done: vec![1.0; n],
         weights: vec![1.0; n],
+        demo: Vec::new(),
     }
 }
 

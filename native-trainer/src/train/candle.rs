@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use anyhow::{Context, Result, bail};
 use candle_core::{D, Device, Tensor};
 use candle_nn::VarMap;
-use ecodrive_core::agent::{Obs, STACK};
+use ecodrive_core::agent::{ACTION_COUNT, Obs, STACK};
 use ecodrive_core::ego::sensors::OBS_LEN;
 use ecodrive_core::network::agent::pixel_to_unit;
 use ecodrive_core::network::config::{IMAGE_CHANNELS, IMAGE_SIDE};
@@ -101,17 +101,31 @@ impl CandleLearner {
         let y = self.targets(b)?;
         let (img, v) = self.inputs(&b.images, &b.vectors, n)?;
         let a = Tensor::from_slice(&b.actions, (n, 1), &self.device)?;
-        let q = self
-            .online
-            .forward(img.as_ref(), &v)?
-            .gather(&a, 1)?
-            .squeeze(1)?;
+        let all = self.online.forward(img.as_ref(), &v)?;
+        let q = all.gather(&a, 1)?.squeeze(1)?;
         let td = (y - &q)?;
         let abs = td.abs()?;
         let quad = abs.clamp(0f32, 1f32)?;
         let huber = ((quad.sqr()? * 0.5)? + (abs - quad)?)?;
         let w = Tensor::from_slice(&b.weights, n, &self.device)?;
-        Ok(((huber * w)?.mean_all()?, td))
+        let mut per = huber;
+        if self.cfg.imitation != 0.0 && b.demo.iter().any(|&d| d != 0.0) {
+            // DQfD's large-margin term: max_a [Q(s, a) + margin (a != a_E)] - Q(s, a_E),
+            // on demonstrated decisions only.
+            let margins: Vec<f32> = b
+                .actions
+                .iter()
+                .flat_map(|&ae| {
+                    (0..ACTION_COUNT as u32).map(move |k| if k == ae { 0.0 } else { 1.0 })
+                })
+                .collect();
+            let margins = Tensor::from_slice(&margins, (n, ACTION_COUNT), &self.device)?
+                .affine(self.cfg.margin, 0.0)?;
+            let j = ((all + margins)?.max(D::Minus1)? - &q)?;
+            let demo = Tensor::from_slice(&b.demo, n, &self.device)?;
+            per = (per + (j * demo)?.affine(self.cfg.imitation, 0.0)?)?;
+        }
+        Ok(((per * w)?.mean_all()?, td))
     }
 
     /// The loss of a batch without updating.

@@ -43,6 +43,24 @@ pub struct TrainConfig {
     /// each action longer. The exported policy decides at the same period.
     #[serde(default = "paper_decision_every")]
     pub decision_every: usize,
+    /// Share of the training episodes a baseline drives instead of the learner
+    /// (demonstrations: its decisions, as the nearest actions, go into the replay like the
+    /// learner's own). 0: none, the paper's training.
+    #[serde(default)]
+    pub demo: f64,
+    /// The baseline that drives the demonstrations.
+    #[serde(default)]
+    pub demo_driver: Teacher,
+}
+
+/// A baseline that demonstrates.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Teacher {
+    /// GBTPA at its default time price: the driver that times the light.
+    #[default]
+    Graph,
+    Idm,
 }
 
 fn one() -> usize {
@@ -116,6 +134,7 @@ impl TrainConfig {
             ("eps_end", self.eps_end),
             ("alpha", self.alpha),
             ("beta_start", self.beta_start),
+            ("demo", self.demo),
         ] {
             range(name, unit(v), "0..=1", v.to_string())?;
         }
@@ -125,6 +144,14 @@ impl TrainConfig {
             "0 < lr <= 1",
             l.lr.to_string(),
         )?;
+        for (name, v) in [("learn.imitation", l.imitation), ("learn.margin", l.margin)] {
+            range(
+                name,
+                v.is_finite() && v >= 0.0,
+                "finite, >= 0",
+                v.to_string(),
+            )?;
+        }
         range(
             "n_step",
             (1..=64).contains(&self.n_step),
@@ -174,6 +201,8 @@ impl TrainConfig {
             lr,
             gamma: 0.99,
             double: true,
+            imitation: 0.0,
+            margin: 0.8,
         };
         let base = TrainConfig {
             preset,
@@ -194,6 +223,8 @@ impl TrainConfig {
             reward: RewardWeights::default(),
             n_step: 1,
             decision_every: paper_decision_every(),
+            demo: 0.0,
+            demo_driver: Teacher::Graph,
         };
         match preset {
             Preset::Paper => base,

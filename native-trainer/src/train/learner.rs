@@ -24,6 +24,33 @@ pub struct LearnConfig {
     pub gamma: f64,
     /// Double-DQN targets: the online net picks the next action, the target net values it.
     pub double: bool,
+    /// Weight of DQfD's large-margin loss on demonstrated decisions (Hester et al. 2018:
+    /// `max_a [Q(s, a) + margin (a != a_E)] - Q(s, a_E)`, which pushes the demonstrated
+    /// action's value above every other's by `margin`); 0: none.
+    #[serde(default)]
+    pub imitation: f64,
+    /// That loss's margin, in the reward's units (DQfD's 0.8).
+    #[serde(default = "dqfd_margin")]
+    pub margin: f64,
+}
+
+fn dqfd_margin() -> f64 {
+    0.8
+}
+
+/// DQfD's large-margin loss of one demonstrated decision's Q-values `q` (the demonstrated
+/// action `a`) and the action where its max is reached: the gradient is +1 there and -1
+/// at `a` (zero when they are the same).
+pub fn margin_loss(q: &[f32], a: usize, margin: f32) -> (f32, usize) {
+    let (best, top) = q
+        .iter()
+        .enumerate()
+        .map(|(k, &v)| (k, if k == a { v } else { v + margin }))
+        .fold(
+            (a, f32::NEG_INFINITY),
+            |m, (k, v)| if v > m.1 { (k, v) } else { m },
+        );
+    (top - q[a], best)
 }
 
 /// A batch of transitions as flat arrays (row-major, batch first).
@@ -41,6 +68,8 @@ pub struct Batch {
     /// transitions, gamma^(n-1) for n-step ones.
     pub not_done: Vec<f32>,
     pub weights: Vec<f32>,
+    /// 1 for a demonstrated decision (the imitation loss applies), else 0; empty: none.
+    pub demo: Vec<f32>,
 }
 
 impl Batch {
@@ -157,5 +186,22 @@ impl Learner {
             Self::Fast(l) => l.load_state(tensors, t),
             Self::Candle(l) => l.load_state(tensors, t),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::margin_loss;
+
+    #[test]
+    fn the_margin_loss_is_zero_once_the_demonstrated_action_leads_by_the_margin() {
+        let q = [1.0, 2.0, 3.0];
+        assert_eq!(margin_loss(&q, 2, 0.8), (0.0, 2));
+        // Action 0 demonstrated: the max of [1, 2.8, 3.8] is at 2, 2.8 above Q(s, 0).
+        let (j, best) = margin_loss(&q, 0, 0.8);
+        assert!((j - 2.8).abs() < 1e-6 && best == 2, "{j} {best}");
+        // Leading by less than the margin still costs.
+        let (j, best) = margin_loss(&[2.5, 2.0, 3.0], 2, 0.8);
+        assert!((j - 0.3).abs() < 1e-6 && best == 0, "{j} {best}");
     }
 }

@@ -40,6 +40,8 @@ pub struct Transition {
     /// Decisions from the state to the next state (the target bootstraps with
     /// gamma^steps).
     pub steps: u8,
+    /// A baseline's decision (a demonstration), not the learner's.
+    pub demo: bool,
 }
 
 impl Transition {
@@ -238,7 +240,8 @@ impl Replay {
             }
             w.u8(t.action);
             w.f32(t.reward);
-            w.u8(u8::from(t.terminal));
+            // Flags: bit 0 terminal, bit 1 demonstration (older checkpoints: 0 or 1).
+            w.u8(u8::from(t.terminal) | (u8::from(t.demo) << 1));
             w.u8(t.steps);
         }
         for p in self.tree.leaves() {
@@ -270,15 +273,20 @@ impl Replay {
             for v in seq.iter_mut().flatten().flatten() {
                 *v = r.f32()?;
             }
+            let (action, reward, flags) = (r.u8()?, r.f32()?, r.u8()?);
+            if flags > 3 {
+                bail!("replay: transition flags {flags:#x}");
+            }
             items.push(Transition {
                 frames: std::array::from_fn(|k| ids[k]),
                 next_frames: std::array::from_fn(|k| ids[STACK + k]),
                 vectors: seq[0],
                 next_vectors: seq[1],
-                action: r.u8()?,
-                reward: r.f32()?,
-                terminal: r.u8()? != 0,
+                action,
+                reward,
+                terminal: flags & 1 != 0,
                 steps: r.u8()?,
+                demo: flags & 2 != 0,
             });
             if !(1..=64).contains(&items[items.len() - 1].steps) {
                 bail!(
@@ -322,6 +330,7 @@ mod tests {
             reward: r,
             terminal: false,
             steps: 1,
+            demo: r > 2.0,
         }
     }
 

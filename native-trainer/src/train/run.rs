@@ -3,13 +3,15 @@
 
 use anyhow::{Context, Result, bail};
 use candle_core::Device;
-use ecodrive_core::agent::{ACTION_COUNT, Env, Obs, STACK};
+use ecodrive_core::agent::{ACTION_COUNT, Action, Env, Obs, STACK};
+use ecodrive_core::baselines::{GraphPolicy, IdmPolicy};
 use ecodrive_core::ego::sensors::OBS_LEN;
+use ecodrive_core::policy::Policy;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::config::TrainConfig;
+use super::config::{Teacher, TrainConfig};
 use super::learner::{Batch, IMAGE_LEN, Learner};
 use super::replay::{Replay, Transition};
 
@@ -36,6 +38,9 @@ pub struct Journey {
     pub completed: bool,
     pub collisions: u32,
     pub red_light: u32,
+    /// A baseline drove it (a demonstration), not the learner.
+    #[serde(default)]
+    pub demo: bool,
 }
 
 /// The running episode: enough to re-simulate it exactly on resume.
@@ -52,6 +57,19 @@ pub struct Episode {
     /// is stored as an n-step transition once the decisions after it are known.
     #[serde(default)]
     pub pending: Vec<Transition>,
+    /// A baseline drives it (`TrainConfig::demo`); its actions are the baseline's.
+    #[serde(default)]
+    pub demo: bool,
+}
+
+/// Whether training episode `episode_seed` is a demonstration, for a run whose `demo`
+/// share is `share`: a draw from stream 4 of ChaCha8 seeded with the episode's seed (the
+/// traffic and the entry use streams 0 and 1), so it is the same on resume and does not
+/// move the exploration's random numbers.
+pub fn is_demo(episode_seed: u64, share: f64) -> bool {
+    let mut rng = ChaCha8Rng::seed_from_u64(episode_seed);
+    rng.set_stream(4);
+    share > 0.0 && rng.random::<f64>() < share
 }
 
 pub struct Trainer {
@@ -69,6 +87,8 @@ pub struct Trainer {
     pub(super) obs: Obs,
     pub journeys: Vec<Journey>,
     pub last_loss: Option<f32>,
+    /// The baseline driving the running episode, when it is a demonstration.
+    teacher: Option<Box<dyn Policy>>,
 }
 
 impl Trainer {
@@ -106,6 +126,7 @@ impl Trainer {
                 gp: 0.0,
                 v_sum: 0.0,
                 pending: Vec::new(),
+                demo: false,
             },
             obs: Obs {
                 vectors: [[0.0; OBS_LEN]; STACK],
@@ -113,6 +134,7 @@ impl Trainer {
             },
             journeys: Vec::new(),
             last_loss: None,
+            teacher: None,
         })
     }
 
@@ -131,6 +153,8 @@ impl Trainer {
 
     fn start_episode(&mut self) -> Result<()> {
         let seed = episode_seed(self.seed, self.episodes);
+        let demo = is_demo(seed, self.cfg.demo);
+        self.teacher = self.teacher_for(demo)?;
         self.obs = self.env.reset(seed, None)?;
         let frames = match self.env.camera() {
             Some(cam) => [self.replay.push_frame(cam.input()); STACK],
@@ -144,15 +168,33 @@ impl Trainer {
             gp: 0.0,
             v_sum: 0.0,
             pending: Vec::new(),
+            demo,
         };
         Ok(())
+    }
+
+    /// A fresh baseline for a demonstration episode.
+    fn teacher_for(&self, demo: bool) -> Result<Option<Box<dyn Policy>>> {
+        if !demo {
+            return Ok(None);
+        }
+        Ok(Some(match self.cfg.demo_driver {
+            Teacher::Graph => Box::new(GraphPolicy::new(&self.env.config().world)?),
+            Teacher::Idm => Box::new(IdmPolicy::new()),
+        }))
     }
 
     /// Re-runs the current episode's recorded actions (resume): the environment and its
     /// camera end exactly where they were; no frames are stored again.
     pub(super) fn replay_episode(&mut self) -> Result<()> {
+        self.teacher = self.teacher_for(self.ep.demo)?;
         self.obs = self.env.reset(self.ep.seed, None)?;
-        for &a in &self.ep.actions {
+        for k in 0..self.ep.actions.len() {
+            let a = self.ep.actions[k];
+            // The baseline sees every decision again, so it continues where it was.
+            if self.teacher.is_some() && self.demonstrate()? != usize::from(a) {
+                bail!("the checkpoint's demonstration does not match its re-simulated baseline");
+            }
             self.obs = self.env.step(usize::from(a))?.obs;
         }
         if let Some(image) = &self.obs.image {
@@ -165,11 +207,24 @@ impl Trainer {
     }
 
     fn choose(&mut self) -> Result<usize> {
+        if self.teacher.is_some() {
+            return self.demonstrate();
+        }
         let eps = self.cfg.epsilon(self.step);
         if self.explore.random::<f64>() < eps {
             return Ok(self.explore.random_range(0..ACTION_COUNT));
         }
         self.learner.greedy(&self.obs)
+    }
+
+    /// The demonstrating baseline's action for the pending decision: the nearest to its
+    /// command at the decision's first physics step.
+    fn demonstrate(&mut self) -> Result<usize> {
+        let (Some(teacher), Some(world)) = (self.teacher.as_mut(), self.env.world()) else {
+            bail!("no demonstration is running");
+        };
+        let cmd = teacher.act(world)?;
+        Ok(Action::nearest(&cmd, world.config().ego.max_accel).index())
     }
 
     /// One decision: act, store, maybe learn. Returns the journey when an episode ended.
@@ -197,6 +252,7 @@ impl Trainer {
             reward: s.reward as f32,
             terminal: s.terminated,
             steps: 1,
+            demo: self.ep.demo,
         });
         self.store(done);
         self.ep.actions.push(action as u8);
@@ -229,6 +285,7 @@ impl Trainer {
             completed: m.completed,
             collisions: m.collisions,
             red_light: m.red_light_violations,
+            demo: self.ep.demo,
         };
         self.journeys.push(journey.clone());
         self.episodes += 1;
@@ -287,6 +344,7 @@ impl Trainer {
             rewards: Vec::with_capacity(n),
             not_done: Vec::with_capacity(n),
             weights,
+            demo: Vec::with_capacity(n),
         };
         let gamma = self.cfg.learn.gamma;
         for (k, &slot) in slots.iter().enumerate() {
@@ -304,6 +362,7 @@ impl Trainer {
             b.next_vectors.extend(t.next_vectors.iter().flatten());
             b.actions.push(u32::from(t.action));
             b.rewards.push(t.reward);
+            b.demo.push(if t.demo { 1.0 } else { 0.0 });
             // The learner bootstraps with gamma * not_done: an n-step return's gamma^n.
             b.not_done.push(if t.terminal {
                 0.0

@@ -5,9 +5,9 @@ use candle_core::Device;
 use ecodrive_core::network::Preset;
 
 use super::checkpoint;
-use super::config::TrainConfig;
+use super::config::{Teacher, TrainConfig};
 use super::replay::Transition;
-use super::run::Trainer;
+use super::run::{Trainer, is_demo};
 
 fn smoke(steps: u64) -> TrainConfig {
     TrainConfig::preset(Preset::Smoke).with_steps(steps)
@@ -337,6 +337,10 @@ fn settings_are_set_by_name_and_bad_ones_are_refused_by_name() {
         .unwrap();
     assert_eq!((c.alpha, c.decision_every, c.learn.lr), (0.0, 12, 0.001));
     assert_eq!(c.env().world.ego.decision_every, 12);
+    let d = smoke(100)
+        .with_sets(&["demo=0.25,demo_driver=idm".into()])
+        .unwrap();
+    assert_eq!((d.demo, d.demo_driver), (0.25, Teacher::Idm));
     for (set, want) in [
         ("gamma=0.9", "no training setting `gamma`"),
         ("learn=1", "group"),
@@ -347,8 +351,90 @@ fn settings_are_set_by_name_and_bad_ones_are_refused_by_name() {
         ("batch=0", "batch"),
         ("decision_every=0", "decision_every"),
         ("learn.lr=NaN", "learn.lr"),
+        ("demo=1.5", "demo = 1.5"),
+        ("demo=-0.1", "demo = -0.1"),
+        ("demo_driver=gbtpa", "demo_driver"),
     ] {
         let err = format!("{:#}", smoke(100).with_sets(&[set.into()]).unwrap_err());
         assert!(err.contains(want), "{set}: {err}");
     }
+}
+
+#[test]
+fn the_demonstration_share_is_drawn_per_episode() {
+    let share = |p: f64| (0..4_000).filter(|&s| is_demo(s, p)).count() as f64 / 4_000.0;
+    assert_eq!((share(0.0), share(1.0)), (0.0, 1.0));
+    let quarter = share(0.25);
+    assert!((quarter - 0.25).abs() < 0.03, "{quarter}");
+}
+
+/// A demonstration is the baseline's trip through the hybrid agent (its command at each
+/// decision, as the nearest action), stored like the learner's own decisions; a run
+/// resumed in the middle of one re-drives the baseline to where it was and ends exactly
+/// where an uninterrupted run does.
+#[test]
+fn demonstrations_drive_like_their_baseline_and_resume_exactly() {
+    use ecodrive_core::baselines::GraphPolicy;
+    use ecodrive_core::config::ValidConfig;
+    use ecodrive_core::policy::run_episode;
+    use ecodrive_core::world::World;
+    use rand::SeedableRng;
+
+    let dev = Device::Cpu;
+    let cfg = smoke(800)
+        .with_sets(&["decision_every=12,demo=1".into()])
+        .unwrap();
+    let mut straight = Trainer::new(cfg.clone(), 3, &dev).unwrap();
+    while !straight.done() {
+        straight.step_once().unwrap();
+    }
+    assert!(straight.journeys.len() >= 2, "{}", straight.journeys.len());
+    for (k, j) in straight.journeys.iter().enumerate() {
+        assert!(j.demo && j.completed, "journey {k}: {j:?}");
+        assert_eq!((j.collisions, j.red_light), (0, 0), "journey {k}");
+        // GBTPA itself on the same traffic and entry.
+        let seed = super::run::episode_seed(3, k as u64);
+        let entry = straight.env.random_entry(seed);
+        let valid = ValidConfig::try_from(cfg.env().world).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut world = World::from_valid(&valid, Some(entry.entry()), &mut rng).unwrap();
+        let mut graph = GraphPolicy::new(world.config()).unwrap();
+        run_episode(&mut world, &mut graph, |_| {}).unwrap();
+        let g = world.ego_run().unwrap().metrics();
+        let (dt, de) = (
+            j.travel_time_s / g.travel_time_s - 1.0,
+            j.energy_kj / g.energy_kj - 1.0,
+        );
+        assert!(
+            dt.abs() < 0.05 && de.abs() < 0.1,
+            "journey {k}: {j:?} vs {g:?}"
+        );
+    }
+    let mut first = Trainer::new(cfg, 3, &dev).unwrap();
+    while first.step < 450 {
+        first.step_once().unwrap();
+    }
+    assert!(
+        first.ep.demo && !first.ep.actions.is_empty(),
+        "inside a demonstration"
+    );
+    let bytes = checkpoint::to_bytes(&first).unwrap();
+    let mut resumed = checkpoint::from_bytes(&bytes, &dev).unwrap();
+    while !resumed.done() {
+        resumed.step_once().unwrap();
+    }
+    assert_eq!(resumed.journeys, straight.journeys);
+    assert_eq!(resumed.replay(), straight.replay());
+    assert_eq!(params(&resumed), params(&straight), "bit-identical weights");
+    // A checkpoint whose demonstration the baseline would not have driven is refused.
+    let mut tampered = first;
+    let a = &mut tampered.ep.actions[0];
+    *a = if *a == 0 { 1 } else { 0 };
+    let err = format!(
+        "{:#}",
+        checkpoint::from_bytes(&checkpoint::to_bytes(&tampered).unwrap(), &dev)
+            .err()
+            .unwrap()
+    );
+    assert!(err.contains("demonstration"), "{err}");
 }

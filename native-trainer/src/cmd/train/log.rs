@@ -8,7 +8,7 @@ use anyhow::Result;
 use crate::plot::{Curve, curves};
 use crate::train::Journey;
 
-const HEADER: &str = "episode,step,scenario,epsilon,avg_speed_kph,energy_kj,gp_sum,lane_changes,return,travel_time_s,completed,collisions,red_light";
+const HEADER: &str = "episode,step,scenario,epsilon,avg_speed_kph,energy_kj,gp_sum,lane_changes,return,travel_time_s,completed,collisions,red_light,demo";
 
 /// Rewrites the whole log (a run's journeys are few; a resumed run's log then matches its
 /// checkpoint exactly).
@@ -18,7 +18,7 @@ pub fn write_csv(path: &Path, journeys: &[Journey]) -> Result<()> {
     for j in journeys {
         writeln!(
             s,
-            "{},{},{},{:.5},{:.3},{:.3},{:.3},{},{:.3},{:.2},{},{},{}",
+            "{},{},{},{:.5},{:.3},{:.3},{:.3},{},{:.3},{:.2},{},{},{},{}",
             j.episode,
             j.step,
             j.scenario,
@@ -31,16 +31,24 @@ pub fn write_csv(path: &Path, journeys: &[Journey]) -> Result<()> {
             j.travel_time_s,
             j.completed,
             j.collisions,
-            j.red_light
+            j.red_light,
+            j.demo
         )?;
     }
     crate::io::write_atomic(path, s.as_bytes())
 }
 
 /// Speed, energy, R_GP sum and lane changes per journey (with a moving average), as the
-/// paper's training figure; plus the return.
+/// paper's training figure; plus the return. The learner's journeys only: a baseline's
+/// demonstrations would hide what it learns.
 pub fn write_curves(path: &Path, journeys: &[Journey]) -> Result<()> {
-    let series = |f: fn(&Journey) -> f64| journeys.iter().map(f).collect::<Vec<f64>>();
+    let series = |f: fn(&Journey) -> f64| {
+        journeys
+            .iter()
+            .filter(|j| !j.demo)
+            .map(f)
+            .collect::<Vec<f64>>()
+    };
     let panels = [
         Curve::new("average speed (km/h)", series(|j| j.avg_speed_kph)),
         Curve::new("energy (kJ)", series(|j| j.energy_kj)),
@@ -49,5 +57,10 @@ pub fn write_curves(path: &Path, journeys: &[Journey]) -> Result<()> {
         Curve::new("return", series(|j| j.ret)),
         Curve::new("travel time (s)", series(|j| j.travel_time_s)),
     ];
-    curves(path, "training journeys", &panels)
+    let title = if journeys.iter().any(|j| j.demo) {
+        "training journeys (the learner's; demonstrations left out)"
+    } else {
+        "training journeys"
+    };
+    curves(path, title, &panels)
 }

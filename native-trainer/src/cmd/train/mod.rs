@@ -182,11 +182,19 @@ fn train(t: &mut Trainer, out: &Path, stop: &AtomicBool) -> Result<()> {
 }
 
 fn status(t: &Trainer) -> String {
-    let recent = &t.journeys[t.journeys.len().saturating_sub(10)..];
+    // The learner's last ten journeys (demonstrations say nothing of what it learned).
+    let recent: Vec<f64> = t
+        .journeys
+        .iter()
+        .rev()
+        .filter(|j| !j.demo)
+        .take(10)
+        .map(|j| j.ret)
+        .collect();
     let ret = if recent.is_empty() {
         f64::NAN
     } else {
-        recent.iter().map(|j| j.ret).sum::<f64>() / recent.len() as f64
+        recent.iter().sum::<f64>() / recent.len() as f64
     };
     format!(
         "ep {} eps {:.3} ret(10) {:.1} loss {}",

@@ -231,6 +231,11 @@ impl FastLearner {
             b.rewards.len() == n && b.not_done.len() == n && b.weights.len() == n,
             "the batch's rewards, ends and weights do not match its {n} transitions"
         );
+        ensure!(
+            b.demo.is_empty() || b.demo.len() == n,
+            "the batch's demonstration flags ({}) do not match its {n} transitions",
+            b.demo.len()
+        );
         if let Some(a) = b.actions.iter().find(|&&a| a as usize >= ACTION_COUNT) {
             bail!("action {a} is out of range 0..{ACTION_COUNT}");
         }

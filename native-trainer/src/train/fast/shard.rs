@@ -12,7 +12,7 @@ use ecodrive_core::network::agent::argmax;
 
 use super::layout::{Layout, VECTOR_LEN};
 use super::net::{Input, Net, Pass, Scratch};
-use crate::train::learner::{Batch, LearnConfig};
+use crate::train::learner::{Batch, LearnConfig, margin_loss};
 
 /// What every shard of one update reads.
 #[derive(Debug, Clone, Copy)]
@@ -83,21 +83,43 @@ impl Shard {
         let q = self.now.forward(lay, s.online, now, 1);
         self.td.clear();
         self.loss = 0.0;
+        // DQfD's large-margin term on demonstrated decisions: its value and where the
+        // max is reached.
+        let (lambda, margin) = (s.cfg.imitation as f32, s.cfg.margin as f32);
+        let imitate = |k: usize| {
+            let i = r.start + k;
+            let demo = b.demo.get(i).copied().unwrap_or(0.0) * lambda;
+            (demo != 0.0).then(|| {
+                let row = &q[k * ACTION_COUNT..(k + 1) * ACTION_COUNT];
+                (
+                    demo * b.weights[i],
+                    margin_loss(row, b.actions[i] as usize, margin),
+                )
+            })
+        };
         for (k, y) in targets.iter().enumerate() {
             let i = r.start + k;
             let d = y - q[k * ACTION_COUNT + b.actions[i] as usize];
             let (abs, quad) = (d.abs(), d.abs().min(1.0));
             self.loss += (quad * quad * 0.5 + (abs - quad)) * b.weights[i];
+            if let Some((w, (j, _))) = imitate(k) {
+                self.loss += w * j;
+            }
             self.td.push(d);
         }
         if s.backward {
             self.dq.clear();
             self.dq.resize(r.len() * ACTION_COUNT, 0.0);
+            let scale = 1.0 / n as f32;
             for (k, d) in self.td.iter().enumerate() {
                 let i = r.start + k;
+                let a = k * ACTION_COUNT + b.actions[i] as usize;
                 // d(huber)/d(q) = -clamp(td, -1, 1), weighted and averaged over the batch.
-                self.dq[k * ACTION_COUNT + b.actions[i] as usize] =
-                    -b.weights[i] * d.clamp(-1.0, 1.0) / n as f32;
+                self.dq[a] = -b.weights[i] * d.clamp(-1.0, 1.0) * scale;
+                if let Some((w, (_, best))) = imitate(k) {
+                    self.dq[k * ACTION_COUNT + best] += w * scale;
+                    self.dq[a] -= w * scale;
+                }
             }
             self.grads.resize(lay.len, 0.0);
             self.now

@@ -33,6 +33,7 @@ fn batch(n: usize, camera: bool, seed: u64) -> Batch {
         rewards: floats(n, -3.0, 3.0),
         not_done: (0..n).map(|i| if i % 4 == 0 { 0.0 } else { 1.0 }).collect(),
         weights: floats(n, 0.2, 1.0),
+        demo: (0..n).map(|i| if i % 3 == 1 { 1.0 } else { 0.0 }).collect(),
     }
 }
 
@@ -41,6 +42,8 @@ fn learn() -> LearnConfig {
         lr: 1e-3,
         gamma: 0.99,
         double: true,
+        imitation: 0.0,
+        margin: 0.8,
     }
 }
 
@@ -75,7 +78,8 @@ fn both(net: &NetConfig, cfg: LearnConfig) -> (FastLearner, CandleLearner) {
 
 /// Every preset's shape family (camera + LSTM, and the vector-only network): the same
 /// Q-values, loss and per-parameter gradients as candle's autograd, plain and Double DQN,
-/// and still the same network after several Adam steps.
+/// with and without the imitation loss, and still the same network after several Adam
+/// steps.
 #[test]
 fn the_fast_path_equals_candles_composition() {
     let small_cpu = NetConfig {
@@ -88,8 +92,13 @@ fn the_fast_path_equals_candles_composition() {
         (small_cpu, true),
         (Preset::Vector.net(), false),
     ] {
-        for double in [true, false] {
-            let cfg = LearnConfig { double, ..learn() };
+        // Plain and Double DQN, and Double DQN with DQfD's margin loss on a third of it.
+        for (double, imitation) in [(true, 0.0), (false, 0.0), (true, 1.5)] {
+            let cfg = LearnConfig {
+                double,
+                imitation,
+                ..learn()
+            };
             let (mut fast, mut slow) = both(&net, cfg);
             let b = batch(6, camera, 3);
             let q = fast.q_values(&b.images, &b.vectors, 6);
@@ -166,6 +175,14 @@ fn malformed_batches_are_refused() {
             .contains("action 13")
     );
     let mut b = batch(4, true, 1);
+    b.demo.push(1.0);
+    assert!(
+        fast.update(&b)
+            .unwrap_err()
+            .to_string()
+            .contains("demonstration flags")
+    );
+    let mut b = batch(4, true, 1);
     b.rewards[0] = f32::NAN;
     assert!(
         fast.update(&b)
@@ -177,4 +194,37 @@ fn malformed_batches_are_refused() {
     for (k, v) in &before {
         assert_eq!(flat(&after[k]), flat(v), "{k}");
     }
+}
+
+/// DQfD's margin loss teaches the demonstrated actions: on demonstrated terminal decisions
+/// worth nothing, the greedy action becomes the demonstrated one in every state, by at
+/// least most of the margin; without the loss the other actions are never pushed down.
+#[test]
+fn the_margin_loss_makes_the_demonstrated_action_greedy() {
+    let net = Preset::Vector.net();
+    let mut b = batch(16, false, 7);
+    b.rewards.fill(0.0);
+    b.not_done.fill(0.0);
+    b.weights.fill(1.0);
+    b.demo.fill(1.0);
+    let imitated = |imitation: f64| {
+        let cfg = LearnConfig {
+            imitation,
+            ..learn()
+        };
+        let mut fast = FastLearner::new(&net, cfg, 4).unwrap();
+        for _ in 0..300 {
+            fast.update(&b).unwrap();
+        }
+        let q = fast.q_values(&b.images, &b.vectors, 16);
+        (0..16)
+            .filter(|&k| {
+                let row = &q[k * ACTION_COUNT..(k + 1) * ACTION_COUNT];
+                let a = b.actions[k] as usize;
+                (0..ACTION_COUNT).all(|j| j == a || row[j] < row[a] - 0.5)
+            })
+            .count()
+    };
+    assert_eq!(imitated(1.0), 16);
+    assert!(imitated(0.0) < 16);
 }
