@@ -34,7 +34,7 @@ fn a_recipe_trains_as_written_with_the_command_lines_changes_over_it() {
             "--steps",
             "200",
             "--set",
-            "n_step=2",
+            "n_step=2,demo=0.5,learn.imitation=0.5",
             "--out",
             second.to_str().unwrap(),
         ],
@@ -50,11 +50,24 @@ fn a_recipe_trains_as_written_with_the_command_lines_changes_over_it() {
         (b["steps"].as_u64(), b["n_step"].as_u64()),
         (Some(200), Some(2))
     );
-    assert_eq!(
-        (a["net"].clone(), a["learn"].clone()),
-        (b["net"].clone(), b["learn"].clone())
-    );
+    assert_eq!(b["learn"]["imitation"], 0.5);
+    for key in ["lr", "gamma", "double", "margin"] {
+        assert_eq!(a["learn"][key], b["learn"][key], "learn.{key}");
+    }
+    assert_eq!(a["net"], b["net"]);
     assert!(second.join("policy.safetensors").is_file());
+    // The exported manifest says how it learned: discount, returns, demonstrations.
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(second.join("manifest.json")).unwrap())
+            .unwrap();
+    let learning = &manifest["learning"];
+    assert_eq!(learning["n_step"], 2);
+    assert_eq!(
+        (learning["demo"].as_f64(), learning["imitation"].as_f64()),
+        (Some(0.5), Some(0.5))
+    );
+    assert_eq!(learning["demo_driver"], "graph");
+    assert_eq!(learning["gamma"], b["learn"]["gamma"]);
 
     // A recipe and a preset at once, and a broken recipe, are refused with the reason.
     let both = ecodrive(

@@ -199,6 +199,8 @@ struct PolicyInfo {
     decision_seconds: f64,
     /// The reward weights it was trained for.
     reward: ecodrive_core::agent::RewardWeights,
+    /// Its discount, returns and demonstrations (null for early manifests).
+    learning: Option<ecodrive_core::network::weights::Learning>,
 }
 
 /// Loads a policy from its manifest (JSON text) and safetensors bytes; throws with the
@@ -229,8 +231,9 @@ impl PolicyWeights {
 
 #[wasm_bindgen]
 impl PolicyWeights {
-    /// `{ preset, steps, seed, commit, parameters, usesCamera, reward }` from the manifest
-    /// (`reward`: `{ velocity, energy, time, lanechange, danger, gp }`).
+    /// `{ preset, steps, seed, commit, parameters, usesCamera, reward, learning }` from the
+    /// manifest (`reward`: `{ velocity, energy, time, lanechange, danger, gp, ... }`;
+    /// `learning`: `{ gamma, n_step, demo, demo_driver, imitation }`, absent in early ones).
     pub fn describe(&self) -> Result<JsValue, JsError> {
         let m = &self.weights.manifest;
         to_js(&PolicyInfo {
@@ -242,6 +245,7 @@ impl PolicyWeights {
             uses_camera: self.weights.net.uses_camera(),
             decision_seconds: m.decision_every as f64 * ecodrive_core::world::DT,
             reward: m.reward,
+            learning: m.learning.clone(),
         })
     }
 }

@@ -169,9 +169,25 @@ function describePolicy(info) {
     const when = info.reward.debt_charge === 'decision' ? ' as it accrues, decision by decision' : ' at the exit';
     changed.push(`${info.reward.exit_debt * 100}% of the exit debt charged${when} (the energy to regain the limit)`);
   }
+  if (info.reward.velocity_offset > 0) {
+    changed.push('the velocity term paid as the shortfall from the limit (a price on time)');
+  }
   const reward = changed.length ? `reward: ${changed.join(', ')}` : "the paper's reward";
   const steps = info.steps.toLocaleString('en');
-  return `Trained policy loaded: ${info.preset} preset, ${steps} decisions of ${decisionSeconds(info)}, ${reward}.`;
+  return `Trained policy loaded: ${info.preset} preset, ${steps} decisions of ${decisionSeconds(info)}, ${reward}${describeLearning(info.learning)}.`;
+}
+
+/** The discount, returns and demonstrations of the manifest's `learning` (absent before). */
+function describeLearning(l) {
+  if (!l) return '';
+  const parts = [`discount ${l.gamma} per decision`];
+  if (l.n_step > 1) parts.push(`${l.n_step}-step returns`);
+  if (l.demo > 0) {
+    const who = l.demo_driver === 'graph' ? 'the Graph planner' : l.demo_driver.toUpperCase();
+    const margin = l.imitation > 0 ? `, imitated with a margin loss (weight ${l.imitation})` : '';
+    parts.push(`${Math.round(l.demo * 100)}% of its training trips driven by ${who} as demonstrations${margin}`);
+  }
+  return `; ${parts.join(', ')}`;
 }
 
 function describeStatus() {

@@ -43,6 +43,24 @@ pub struct Manifest {
     /// paper's 4); the agent decides at this period in any world.
     #[serde(default = "paper_decision_every")]
     pub decision_every: u64,
+    /// The learning settings that shape what it does (absent in early manifests).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub learning: Option<Learning>,
+}
+
+/// How a network was trained, beyond its reward: its horizon and what it learned from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Learning {
+    /// The discount per decision.
+    pub gamma: f64,
+    /// Decisions per stored return (1: one-step targets).
+    pub n_step: usize,
+    /// Share of its training episodes a baseline drove as demonstrations (0: none).
+    pub demo: f64,
+    /// That baseline (`graph`, `idm`).
+    pub demo_driver: String,
+    /// Weight of DQfD's large-margin loss on the demonstrations (0: none).
+    pub imitation: f64,
 }
 
 fn paper_decision_every() -> u64 {
@@ -71,6 +89,7 @@ impl Manifest {
             commit: commit.to_string(),
             reward: RewardWeights::default(),
             decision_every: paper_decision_every(),
+            learning: None,
         }
     }
 
@@ -222,6 +241,13 @@ mod tests {
         let bytes = to_safetensors(&map).unwrap();
         let manifest = Manifest {
             reward: "energy=0.4".parse().unwrap(),
+            learning: Some(Learning {
+                gamma: 0.997,
+                n_step: 5,
+                demo: 0.25,
+                demo_driver: "graph".into(),
+                imitation: 1.0,
+            }),
             ..Manifest::new("vector", cfg, &scaling(), 1234, 11, "abc")
         };
         let json = manifest.to_json().unwrap();
@@ -231,8 +257,10 @@ mod tests {
         // A manifest from before the reward was recorded: trained with the paper's weights.
         let mut early: serde_json::Value = serde_json::from_str(&json).unwrap();
         early.as_object_mut().unwrap().remove("reward");
+        early.as_object_mut().unwrap().remove("learning");
         let early = Weights::from_bytes(&early.to_string(), &bytes, &dev).unwrap();
         assert_eq!(early.manifest.reward, RewardWeights::default());
+        assert_eq!(early.manifest.learning, None);
         let x = Tensor::arange(0f32, 2.0 * 4.0 * OBS_LEN as f32, &dev)
             .unwrap()
             .reshape((2, 4, OBS_LEN))

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use ecodrive_core::ego::sensors::ObsScaling;
 use ecodrive_core::network::Manifest;
-use ecodrive_core::network::weights::tensors_to_safetensors;
+use ecodrive_core::network::weights::{Learning, tensors_to_safetensors};
 
 use crate::train::Trainer;
 use crate::train::checkpoint::{self, PolicyPart};
@@ -54,6 +54,13 @@ fn write(part: &PolicyPart, out: &Path) -> Result<()> {
     let manifest = Manifest {
         reward: part.cfg.reward,
         decision_every: part.cfg.decision_every as u64,
+        learning: Some(Learning {
+            gamma: part.cfg.learn.gamma,
+            n_step: part.cfg.n_step,
+            demo: part.cfg.demo,
+            demo_driver: part.cfg.demo_driver.name().to_string(),
+            imitation: part.cfg.learn.imitation,
+        }),
         ..Manifest::new(
             part.cfg.preset.name(),
             part.cfg.net.clone(),

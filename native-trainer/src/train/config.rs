@@ -63,6 +63,16 @@ pub enum Teacher {
     Idm,
 }
 
+impl Teacher {
+    /// Its name in configs and manifests.
+    pub fn name(self) -> &'static str {
+        match self {
+            Teacher::Graph => "graph",
+            Teacher::Idm => "idm",
+        }
+    }
+}
+
 fn one() -> usize {
     1
 }
