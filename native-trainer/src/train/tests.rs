@@ -23,6 +23,21 @@ fn params(t: &Trainer) -> Vec<f32> {
         .collect()
 }
 
+/// Steps `t` to the end of its run.
+fn finish(t: &mut Trainer) {
+    while !t.done() {
+        t.step_once().unwrap();
+    }
+}
+
+/// A run resumed from a checkpoint ended where the uninterrupted one did: the same
+/// journeys, replay memory and bit-identical weights.
+fn assert_same_run(resumed: &Trainer, straight: &Trainer) {
+    assert_eq!(resumed.journeys, straight.journeys);
+    assert_eq!(resumed.replay(), straight.replay());
+    assert_eq!(params(resumed), params(straight), "bit-identical weights");
+}
+
 #[test]
 fn stored_stacks_equal_the_ones_the_camera_produced() {
     let mut t = Trainer::new(smoke(400), 5, &Device::Cpu).unwrap();
@@ -114,9 +129,7 @@ fn a_checkpoint_round_trips_and_resume_ends_where_an_uninterrupted_run_does() {
     let cfg = smoke(700);
     let dev = Device::Cpu;
     let mut straight = Trainer::new(cfg.clone(), 9, &dev).unwrap();
-    while !straight.done() {
-        straight.step_once().unwrap();
-    }
+    finish(&mut straight);
     let mut first = Trainer::new(cfg, 9, &dev).unwrap();
     while first.step < 450 {
         first.step_once().unwrap();
@@ -126,12 +139,8 @@ fn a_checkpoint_round_trips_and_resume_ends_where_an_uninterrupted_run_does() {
     assert_eq!(checkpoint::to_bytes(&resumed).unwrap(), bytes, "round trip");
     assert_eq!(params(&resumed), params(&first));
     drop(first);
-    while !resumed.done() {
-        resumed.step_once().unwrap();
-    }
-    assert_eq!(resumed.journeys, straight.journeys);
-    assert_eq!(resumed.replay(), straight.replay());
-    assert_eq!(params(&resumed), params(&straight), "bit-identical weights");
+    finish(&mut resumed);
+    assert_same_run(&resumed, &straight);
     assert!(checkpoint::from_bytes(&bytes[..bytes.len() / 2], &dev).is_err());
     let mut old = bytes.clone();
     old[..16].copy_from_slice(b"ecodrive-ckpt-1\n");
@@ -306,14 +315,9 @@ fn n_step_returns_store_each_decision_once_and_resume_exactly() {
         "two decisions wait for their returns"
     );
     let mut resumed = checkpoint::from_bytes(&checkpoint::to_bytes(&first).unwrap(), &dev).unwrap();
-    while !straight.done() {
-        straight.step_once().unwrap();
-    }
-    while !resumed.done() {
-        resumed.step_once().unwrap();
-    }
-    assert_eq!(resumed.replay(), straight.replay());
-    assert_eq!(params(&resumed), params(&straight), "bit-identical weights");
+    finish(&mut straight);
+    finish(&mut resumed);
+    assert_same_run(&resumed, &straight);
     let stored = straight.replay().len() + straight.ep.pending.len();
     assert_eq!(stored as u64, straight.step, "each decision stored once");
     // Episode ends store shorter returns: a terminal one has nothing to bootstrap.
@@ -385,9 +389,7 @@ fn demonstrations_drive_like_their_baseline_and_resume_exactly() {
         .with_sets(&["decision_every=12,demo=1".into()])
         .unwrap();
     let mut straight = Trainer::new(cfg.clone(), 3, &dev).unwrap();
-    while !straight.done() {
-        straight.step_once().unwrap();
-    }
+    finish(&mut straight);
     assert!(straight.journeys.len() >= 2, "{}", straight.journeys.len());
     for (k, j) in straight.journeys.iter().enumerate() {
         assert!(j.demo && j.completed, "journey {k}: {j:?}");
@@ -420,12 +422,8 @@ fn demonstrations_drive_like_their_baseline_and_resume_exactly() {
     );
     let bytes = checkpoint::to_bytes(&first).unwrap();
     let mut resumed = checkpoint::from_bytes(&bytes, &dev).unwrap();
-    while !resumed.done() {
-        resumed.step_once().unwrap();
-    }
-    assert_eq!(resumed.journeys, straight.journeys);
-    assert_eq!(resumed.replay(), straight.replay());
-    assert_eq!(params(&resumed), params(&straight), "bit-identical weights");
+    finish(&mut resumed);
+    assert_same_run(&resumed, &straight);
     // A checkpoint whose demonstration the baseline would not have driven is refused.
     let mut tampered = first;
     let a = &mut tampered.ep.actions[0];

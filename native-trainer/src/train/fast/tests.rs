@@ -158,38 +158,21 @@ fn the_state_is_the_candle_learners() {
 fn malformed_batches_are_refused() {
     let (mut fast, _) = both(&Preset::Smoke.net(), learn());
     let before = fast.online_map().unwrap();
-    let mut b = batch(4, true, 1);
-    b.images.pop();
-    assert!(
-        fast.update(&b)
-            .unwrap_err()
-            .to_string()
-            .contains("image values")
+    let mut refused = |spoil: fn(&mut Batch), says: &str| {
+        let mut b = batch(4, true, 1);
+        spoil(&mut b);
+        let err = fast.update(&b).unwrap_err().to_string();
+        assert!(err.contains(says), "{says}: {err}");
+    };
+    refused(
+        |b| {
+            b.images.pop();
+        },
+        "image values",
     );
-    let mut b = batch(4, true, 1);
-    b.actions[2] = 13;
-    assert!(
-        fast.update(&b)
-            .unwrap_err()
-            .to_string()
-            .contains("action 13")
-    );
-    let mut b = batch(4, true, 1);
-    b.demo.push(1.0);
-    assert!(
-        fast.update(&b)
-            .unwrap_err()
-            .to_string()
-            .contains("demonstration flags")
-    );
-    let mut b = batch(4, true, 1);
-    b.rewards[0] = f32::NAN;
-    assert!(
-        fast.update(&b)
-            .unwrap_err()
-            .to_string()
-            .contains("not finite")
-    );
+    refused(|b| b.actions[2] = 13, "action 13");
+    refused(|b| b.demo.push(1.0), "demonstration flags");
+    refused(|b| b.rewards[0] = f32::NAN, "not finite");
     let after = fast.online_map().unwrap();
     for (k, v) in &before {
         assert_eq!(flat(&after[k]), flat(v), "{k}");
