@@ -3,6 +3,8 @@
 
 mod common;
 
+use std::process::Command;
+
 use common::{assert_ok, ecodrive};
 
 #[test]
@@ -68,6 +70,38 @@ fn a_recipe_trains_as_written_with_the_command_lines_changes_over_it() {
     );
     assert_eq!(learning["demo_driver"], "graph");
     assert_eq!(learning["gamma"], b["learn"]["gamma"]);
+
+    // It names the commit the binary was built from, wherever `export` runs (here from a
+    // folder outside the checkout, where git knows no HEAD).
+    let exported = dir.join("exported");
+    let export = Command::new(env!("CARGO_BIN_EXE_ecodrive"))
+        .current_dir(&dir)
+        .args(["export", "--run", second.to_str().unwrap(), "--out"])
+        .arg(&exported)
+        .output()
+        .unwrap();
+    assert_ok(&export);
+    let commit = |p: &std::path::Path| -> String {
+        let m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(p.join("manifest.json")).unwrap())
+                .unwrap();
+        m["commit"].as_str().unwrap().to_string()
+    };
+    assert_eq!(commit(&exported), commit(&second));
+    let head = Command::new("git")
+        .args(["rev-parse", "--short=12", "HEAD"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .ok()
+        .filter(|o| o.status.success());
+    if let Some(head) = head {
+        let head = String::from_utf8_lossy(&head.stdout).trim().to_string();
+        assert!(
+            commit(&exported).starts_with(&head),
+            "{} vs HEAD {head}",
+            commit(&exported)
+        );
+    }
 
     // A recipe and a preset at once, and a broken recipe, are refused with the reason.
     let both = ecodrive(

@@ -39,17 +39,6 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// The source commit, if this runs inside the project's git checkout.
-fn commit() -> String {
-    std::process::Command::new("git")
-        .args(["rev-parse", "--short=12", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .and_then(|o| String::from_utf8(o.stdout).ok())
-        .map_or_else(|| "unknown".into(), |s| s.trim().to_string())
-}
-
 fn write(part: &PolicyPart, out: &Path) -> Result<()> {
     let manifest = Manifest {
         reward: part.cfg.reward,
@@ -67,7 +56,7 @@ fn write(part: &PolicyPart, out: &Path) -> Result<()> {
             &ObsScaling::for_world(&part.cfg.env().world),
             part.step,
             part.seed,
-            &commit(),
+            env!("ECODRIVE_COMMIT"),
         )
     };
     crate::io::write_atomic(&out.join(WEIGHTS), &tensors_to_safetensors(&part.tensors)?)?;
