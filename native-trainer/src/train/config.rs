@@ -389,5 +389,16 @@ mod tests {
         assert_eq!(recipe.reward, shipped.reward);
         assert_eq!(recipe.decision_every as u64, shipped.decision_every);
         assert_eq!((recipe.steps, 1), (shipped.steps, shipped.seed));
+        // How it learned, where the manifest says (it does since the twelfth session).
+        if let Some(l) = shipped.learning {
+            assert_eq!(
+                (recipe.learn.gamma, recipe.n_step, recipe.learn.imitation),
+                (l.gamma, l.n_step, l.imitation)
+            );
+            assert_eq!(
+                (recipe.demo, recipe.demo_driver.name()),
+                (l.demo, &*l.demo_driver)
+            );
+        }
     }
 }
