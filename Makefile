@@ -10,11 +10,11 @@ export PATH := $(PATH):$(or $(CARGO_HOME),$(HOME)/.cargo)/bin
 DEPS := scripts/deps.sh
 EXPERIMENT_OUT ?= runs/experiment
 # The shipped policy's recipe (a whole training config: the `cpu` preset, 500,000
-# decisions of 0.24 s, the paper's weights but energy 0.8 with the exit debt charged as it
-# accrues; docs/training.md says why); `make experiment
-# EXPERIMENT_RECIPE=recipes/vector-hold-debt.json` trains the `vector` recipe that came out
-# best on the energy-time front, recipes/camera-hold-200k.json and recipes/camera-45k.json
-# the policies shipped before, or any run's own config.json.
+# decisions of 0.24 s, energy 0.8 with the exit debt charged as it accrues, time priced at
+# 8 kJ/s, gamma 0.997, 5-step returns, a quarter of the trips GBTPA's demonstrations;
+# docs/training.md says why); `make experiment EXPERIMENT_RECIPE=recipes/vector-demo.json`
+# trains its `vector` version at 6 kJ/s, recipes/camera-hold-500k.json, camera-hold-200k.json and
+# camera-45k.json the policies shipped before, or any run's own config.json.
 EXPERIMENT_RECIPE ?= recipes/shipped.json
 
 .PHONY: test deps check native wasm browser page pkg demo experiment bench python python-test
