@@ -5,7 +5,7 @@ mod common;
 
 use std::process::Command;
 
-use common::{assert_ok, ecodrive};
+use common::{assert_ok, ecodrive, ecodrive_in};
 
 #[test]
 fn a_recipe_trains_as_written_with_the_command_lines_changes_over_it() {
@@ -42,10 +42,10 @@ fn a_recipe_trains_as_written_with_the_command_lines_changes_over_it() {
         ],
     );
     assert_ok(&run);
-    let read = |p: &std::path::Path| -> serde_json::Value {
-        serde_json::from_str(&std::fs::read_to_string(p.join("config.json")).unwrap()).unwrap()
+    let read = |p: &std::path::Path, file: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p.join(file)).unwrap()).unwrap()
     };
-    let (a, b) = (read(&first), read(&second));
+    let (a, b) = (read(&first, "config.json"), read(&second, "config.json"));
     assert_eq!(b["preset"], "smoke");
     assert_eq!(b["reward"]["exit_debt"], 1.0, "the recipe's reward is kept");
     assert_eq!(
@@ -59,9 +59,7 @@ fn a_recipe_trains_as_written_with_the_command_lines_changes_over_it() {
     assert_eq!(a["net"], b["net"]);
     assert!(second.join("policy.safetensors").is_file());
     // The exported manifest says how it learned: discount, returns, demonstrations.
-    let manifest: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(second.join("manifest.json")).unwrap())
-            .unwrap();
+    let manifest = read(&second, "manifest.json");
     let learning = &manifest["learning"];
     assert_eq!(learning["n_step"], 2);
     assert_eq!(
@@ -74,20 +72,11 @@ fn a_recipe_trains_as_written_with_the_command_lines_changes_over_it() {
     // It names the commit the binary was built from, wherever `export` runs (here from a
     // folder outside the checkout, where git knows no HEAD).
     let exported = dir.join("exported");
-    let export = Command::new(env!("CARGO_BIN_EXE_ecodrive"))
-        .current_dir(&dir)
-        .args(["export", "--run", second.to_str().unwrap(), "--out"])
-        .arg(&exported)
-        .output()
-        .unwrap();
-    assert_ok(&export);
-    let commit = |p: &std::path::Path| -> String {
-        let m: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(p.join("manifest.json")).unwrap())
-                .unwrap();
-        m["commit"].as_str().unwrap().to_string()
-    };
-    assert_eq!(commit(&exported), commit(&second));
+    let (run, to) = (second.to_str().unwrap(), exported.to_str().unwrap());
+    assert_ok(&ecodrive_in(&dir, "export", &["--run", run, "--out", to]));
+    let written = read(&exported, "manifest.json");
+    let commit = written["commit"].as_str().unwrap();
+    assert_eq!(written["commit"], manifest["commit"]);
     let head = Command::new("git")
         .args(["rev-parse", "--short=12", "HEAD"])
         .current_dir(env!("CARGO_MANIFEST_DIR"))
@@ -96,11 +85,7 @@ fn a_recipe_trains_as_written_with_the_command_lines_changes_over_it() {
         .filter(|o| o.status.success());
     if let Some(head) = head {
         let head = String::from_utf8_lossy(&head.stdout).trim().to_string();
-        assert!(
-            commit(&exported).starts_with(&head),
-            "{} vs HEAD {head}",
-            commit(&exported)
-        );
+        assert!(commit.starts_with(&head), "{commit} vs HEAD {head}");
     }
 
     // A recipe and a preset at once, and a broken recipe, are refused with the reason.
