@@ -128,7 +128,7 @@ impl Controller {
                 lane_change: None,
                 emergency: true,
             },
-            Mode::StopInRed | Mode::StartInGreen => EgoCommand {
+            Mode::StopInRed | Mode::StartInGreen | Mode::QueueStart => EgoCommand {
                 accel: rule_accel(mode, &world.ego_idm(), p).unwrap_or(0.0),
                 ..EgoCommand::default()
             },

@@ -106,7 +106,7 @@ pub struct StepInfo {
     /// Physics steps run (fewer than `decision_every` when the episode ended inside).
     pub physics_steps: usize,
     /// Physics steps driven by each mode, indexed by [`Mode::index`].
-    pub mode_steps: [u32; 4],
+    pub mode_steps: [u32; Mode::ALL.len()],
     /// The overrides of this decision.
     pub events: Vec<Event>,
     pub lane_change_started: bool,
@@ -265,7 +265,7 @@ impl Env {
             .ok_or_else(|| Error::Env("the ego was never perceived".into()))?;
         // A driven decision holds no learned action: the controller keeps idling on KEEP.
         self.pilot.decide(action.unwrap_or(Action::KEEP));
-        let mut mode_steps = [0u32; 4];
+        let mut mode_steps = [0u32; Mode::ALL.len()];
         let (mut overridden, mut physics_steps) = (false, 0);
         let (mut accel_sum, mut accel_n) = (0.0, 0u32);
         let mut p = start;

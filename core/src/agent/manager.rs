@@ -1,13 +1,13 @@
 //! The decision manager: which driver has the ego at a physics step, in the spec's order of
-//! precedence — (1) emergency brake, (2) stop-in-red, (3) start-in-green, (4) the learned
-//! policy's action.
+//! precedence — (1) emergency brake, (2) stop-in-red, (3) start-in-green, then our addition
+//! (3b) queue start, and (4) the learned policy's action.
 //!
 //! Every test here reads only the ego's [`Perception`], so the manager is a pure state
-//! machine over what the ego senses; its one piece of memory is whether start-in-green is
-//! running (it is entered on the green onset and held until released).
+//! machine over what the ego senses; its memory is whether start-in-green or queue start is
+//! running (each is entered on an event and held until released).
 
 use crate::baselines::idm::{emergency, idm_accel};
-use crate::ego::sensors::Perception;
+use crate::ego::sensors::{Perception, RADAR_RANGE};
 use crate::world::{Idm, Phase, STOPPED, SignalCommit};
 
 /// Deceleration that sizes the W_SiR trigger area, m/s^2.
@@ -16,8 +16,12 @@ pub const TRIGGER_DECEL: f64 = 2.0;
 pub const TRIGGER_MARGIN: f64 = 10.0;
 /// Start-in-green starts only for an ego stopped at most this far before the stop line, m.
 pub const START_RANGE: f64 = 60.0;
-/// Start-in-green hands back to the learned policy at this speed, m/s.
+/// Start-in-green and queue start hand back to the learned policy at this speed, m/s.
 pub const START_RELEASE_SPEED: f64 = 5.0;
+/// Queue start: the stopped ego follows a leader moving at least this fast, m/s...
+pub const QUEUE_LEADER_SPEED: f64 = 1.0;
+/// ...once the gap to it has opened to this, m (the guarded ego stands about 3 m behind).
+pub const QUEUE_GAP: f64 = 6.0;
 
 /// Which driver has the ego during one physics step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -28,15 +32,18 @@ pub enum Mode {
     StopInRed,
     /// (3) Stopped near the line when the light turned green: IDM until moving.
     StartInGreen,
+    /// (3b, an addition) Stopped while the leader pulls away: IDM until moving.
+    QueueStart,
     /// (4) The learned policy's action.
     Learned,
 }
 
 impl Mode {
-    pub const ALL: [Mode; 4] = [
+    pub const ALL: [Mode; 5] = [
         Mode::Emergency,
         Mode::StopInRed,
         Mode::StartInGreen,
+        Mode::QueueStart,
         Mode::Learned,
     ];
 
@@ -49,6 +56,7 @@ impl Mode {
             Mode::Emergency => "emergency",
             Mode::StopInRed => "stop_in_red",
             Mode::StartInGreen => "start_in_green",
+            Mode::QueueStart => "queue_start",
             Mode::Learned => "learned",
         }
     }
@@ -78,10 +86,21 @@ pub fn w_sir(p: &Perception) -> bool {
         && !clears_before_red(p)
 }
 
+/// The queue-start trigger: the ego stopped before the line, its radar leader moving away at
+/// [`QUEUE_LEADER_SPEED`] or more with the gap opened to [`QUEUE_GAP`].
+pub fn leader_pulls_away(p: &Perception) -> bool {
+    p.v < STOPPED
+        && p.d_r > 0.0
+        && p.radar.d_f < RADAR_RANGE
+        && p.radar.d_f >= QUEUE_GAP
+        && p.radar.v_f >= QUEUE_LEADER_SPEED
+}
+
 /// The decision manager's memory.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct DecisionManager {
     start_in_green: bool,
+    queue_start: bool,
     last_phase: Option<Phase>,
 }
 
@@ -102,12 +121,23 @@ impl DecisionManager {
         if p.v >= START_RELEASE_SPEED || p.d_r <= 0.0 || p.phase != Phase::Green {
             self.start_in_green = false;
         }
+        if leader_pulls_away(p) {
+            self.queue_start = true;
+        }
+        // Released when moving, past the line, or stopped again behind a stopped leader (the
+        // queue halted: the learned policy has the ego until the queue moves again).
+        let halted = p.v < STOPPED && p.radar.v_f < STOPPED;
+        if p.v >= START_RELEASE_SPEED || p.d_r <= 0.0 || halted {
+            self.queue_start = false;
+        }
         if emergency(p, eb_decel) {
             Mode::Emergency
         } else if w_sir(p) {
             Mode::StopInRed
         } else if self.start_in_green {
             Mode::StartInGreen
+        } else if self.queue_start {
+            Mode::QueueStart
         } else {
             Mode::Learned
         }
@@ -120,11 +150,16 @@ impl DecisionManager {
 }
 
 /// The longitudinal acceleration of the IDM-driven modes: toward the front vehicle and, in
-/// stop-in-red, toward a stopped leader at the stop line. None for the other modes.
+/// stop-in-red and in queue start outside green, toward a stopped leader at the stop line.
+/// None for the other modes.
 pub fn rule_accel(mode: Mode, idm: &Idm, p: &Perception) -> Option<f64> {
     match mode {
         Mode::StopInRed => Some(idm_accel(idm, p, SignalCommit::Stop)),
         Mode::StartInGreen => Some(idm_accel(idm, p, SignalCommit::Undecided)),
+        Mode::QueueStart if p.phase == Phase::Green => {
+            Some(idm_accel(idm, p, SignalCommit::Undecided))
+        }
+        Mode::QueueStart => Some(idm_accel(idm, p, SignalCommit::Stop)),
         Mode::Emergency | Mode::Learned => None,
     }
 }
@@ -231,6 +266,73 @@ pub(crate) mod tests {
         // Released for good: slowing again does not bring it back.
         p.v = 1.0;
         assert_eq!(m.mode(&p, 5.0), Mode::Learned);
+    }
+
+    /// A stopped ego 150 m before the line in red, its leader `gap` m ahead at `v_f` m/s.
+    fn queued(gap: f64, v_f: f64) -> Perception {
+        let mut p = perception(Phase::Red, 30.0, 150.0, 0.0);
+        p.radar.d_f = gap;
+        p.radar.v_f = v_f;
+        p
+    }
+
+    #[test]
+    fn queue_start_follows_a_leader_pulling_away_and_only_then() {
+        // Standing behind a stopped leader, a creeping one, a close one or none: the
+        // learned policy keeps the ego.
+        for (gap, v_f) in [(3.0, 0.0), (10.0, 0.9), (5.9, 2.0), (RADAR_RANGE, LIMIT)] {
+            let mut m = DecisionManager::new();
+            assert_eq!(m.mode(&queued(gap, v_f), 5.0), Mode::Learned, "{gap} {v_f}");
+        }
+        let mut m = DecisionManager::new();
+        let p = queued(6.0, 1.0);
+        assert_eq!(m.mode(&p, 5.0), Mode::QueueStart);
+        // IDM toward the leader, and toward the stop line outside green.
+        let idm = ego_idm();
+        let a = rule_accel(Mode::QueueStart, &idm, &p).unwrap();
+        assert_eq!(a, idm.interact(0.0, 1.0, 6.0));
+        assert!(a > 0.0, "pulls up behind the leader: {a}");
+        let mut near = queued(30.0, 3.0);
+        near.d_r = 20.0;
+        assert_eq!(
+            rule_accel(Mode::QueueStart, &idm, &near),
+            Some(idm.interact(0.0, 0.0, 20.0))
+        );
+        near.phase = Phase::Green;
+        assert_eq!(
+            rule_accel(Mode::QueueStart, &idm, &near),
+            Some(idm.interact(0.0, 3.0, 30.0))
+        );
+        // Held while rolling behind it, whatever the leader does, until 5 m/s...
+        let mut rolling = queued(20.0, 0.0);
+        rolling.v = 3.0;
+        assert_eq!(m.mode(&rolling, 5.0), Mode::QueueStart);
+        rolling.v = 5.0;
+        assert_eq!(m.mode(&rolling, 5.0), Mode::Learned);
+        rolling.v = 3.0;
+        assert_eq!(m.mode(&rolling, 5.0), Mode::Learned, "released for good");
+        // ...or until the queue halts again, or the line is passed.
+        let mut m = DecisionManager::new();
+        m.mode(&queued(6.0, 1.0), 5.0);
+        assert_eq!(m.mode(&queued(3.0, 0.0), 5.0), Mode::Learned);
+        let mut m = DecisionManager::new();
+        m.mode(&queued(6.0, 1.0), 5.0);
+        let mut past = queued(20.0, 2.0);
+        (past.d_r, past.v) = (0.0, 1.0);
+        assert_eq!(m.mode(&past, 5.0), Mode::Learned);
+    }
+
+    #[test]
+    fn the_light_and_the_brake_rules_outrank_queue_start() {
+        let mut m = DecisionManager::new();
+        // 8 m before the line in red: inside the trigger area, stop-in-red drives.
+        let mut p = queued(20.0, 3.0);
+        p.d_r = 8.0;
+        assert_eq!(m.mode(&p, 5.0), Mode::StopInRed);
+        let mut p = queued(6.0, 1.0);
+        p.v = 0.4;
+        p.radar.d_f = 2.0;
+        assert_eq!(m.mode(&p, 5.0), Mode::Emergency);
     }
 
     #[test]

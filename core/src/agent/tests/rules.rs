@@ -184,6 +184,41 @@ fn a_red_light_is_stopped_for_and_left_on_green() {
 }
 
 #[test]
+fn a_stopped_ego_follows_its_queue_when_the_leader_pulls_away() {
+    // A policy that only brakes, entering at 10 km/h with a car standing 15 m ahead that
+    // drives off: it stops at once, and from then on only queue start moves it.
+    let distance = |leader: bool| {
+        let mut cfg = quiet();
+        if leader {
+            cfg.world.initial.push(InitialVehicle {
+                kind: crate::world::VehicleType::C,
+                lane: 2,
+                x: 15.0,
+                v: 0.0,
+                lane_changes: false,
+            });
+        }
+        let mut env = Env::new(cfg).unwrap();
+        env.reset(1, Some(scenario("C0S10"))).unwrap();
+        let steps: Vec<Step> = (0..200)
+            .map(|_| env.step(Action::FULL_BRAKE.index()).unwrap())
+            .collect();
+        let world = env.world().unwrap();
+        assert_eq!(world.collisions(), 0);
+        let starts = events(&steps)
+            .filter(|e| e.kind == EventKind::Rule(Mode::QueueStart))
+            .count();
+        (world.ego_vehicle().unwrap().x, starts)
+    };
+    let (alone, starts) = distance(false);
+    assert!(alone < 2.0, "no leader, nothing to follow: {alone} m");
+    assert_eq!(starts, 0);
+    let (queued, starts) = distance(true);
+    assert!(queued > 10.0, "followed the leader to {queued} m");
+    assert!(starts > 0);
+}
+
+#[test]
 fn braking_late_in_yellow_is_held_off_so_the_ego_never_enters_on_red() {
     // Full speed until the light turns yellow, then full braking: the classic way into the
     // dilemma zone. At 50 km/h the ego meets the yellow onset 10 m (entry second 48) to
