@@ -7,7 +7,7 @@
 //! running (each is entered on an event and held until released).
 
 use crate::baselines::idm::{emergency, idm_accel};
-use crate::ego::sensors::{Perception, RADAR_RANGE};
+use crate::ego::sensors::Perception;
 use crate::world::{Idm, Phase, STOPPED, SignalCommit};
 
 /// Deceleration that sizes the W_SiR trigger area, m/s^2.
@@ -20,8 +20,11 @@ pub const START_RANGE: f64 = 60.0;
 pub const START_RELEASE_SPEED: f64 = 5.0;
 /// Queue start: the stopped ego follows a leader moving at least this fast, m/s...
 pub const QUEUE_LEADER_SPEED: f64 = 1.0;
-/// ...once the gap to it has opened to this, m (the guarded ego stands about 3 m behind).
+/// ...once the gap to it has opened to this, m (the guarded ego stands about 3 m behind)...
 pub const QUEUE_GAP: f64 = 6.0;
+/// ...and while it is still within this, m: an ego standing behind a queue, not one that
+/// stopped on its own with a car somewhere ahead.
+pub const QUEUE_REACH: f64 = 12.0;
 
 /// Which driver has the ego during one physics step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -86,13 +89,13 @@ pub fn w_sir(p: &Perception) -> bool {
         && !clears_before_red(p)
 }
 
-/// The queue-start trigger: the ego stopped before the line, its radar leader moving away at
-/// [`QUEUE_LEADER_SPEED`] or more with the gap opened to [`QUEUE_GAP`].
+/// The queue-start trigger: the ego stopped before the line, its leader moving away at
+/// [`QUEUE_LEADER_SPEED`] or more, the gap opened to [`QUEUE_GAP`] but not past
+/// [`QUEUE_REACH`] (a departing leader passes through that window while the ego stands).
 pub fn leader_pulls_away(p: &Perception) -> bool {
     p.v < STOPPED
         && p.d_r > 0.0
-        && p.radar.d_f < RADAR_RANGE
-        && p.radar.d_f >= QUEUE_GAP
+        && (QUEUE_GAP..=QUEUE_REACH).contains(&p.radar.d_f)
         && p.radar.v_f >= QUEUE_LEADER_SPEED
 }
 
@@ -280,7 +283,13 @@ pub(crate) mod tests {
     fn queue_start_follows_a_leader_pulling_away_and_only_then() {
         // Standing behind a stopped leader, a creeping one, a close one or none: the
         // learned policy keeps the ego.
-        for (gap, v_f) in [(3.0, 0.0), (10.0, 0.9), (5.9, 2.0), (RADAR_RANGE, LIMIT)] {
+        for (gap, v_f) in [
+            (3.0, 0.0),
+            (10.0, 0.9),
+            (5.9, 2.0),
+            (12.1, 2.0),
+            (RADAR_RANGE, LIMIT),
+        ] {
             let mut m = DecisionManager::new();
             assert_eq!(m.mode(&queued(gap, v_f), 5.0), Mode::Learned, "{gap} {v_f}");
         }
@@ -326,7 +335,7 @@ pub(crate) mod tests {
     fn the_light_and_the_brake_rules_outrank_queue_start() {
         let mut m = DecisionManager::new();
         // 8 m before the line in red: inside the trigger area, stop-in-red drives.
-        let mut p = queued(20.0, 3.0);
+        let mut p = queued(8.0, 3.0);
         p.d_r = 8.0;
         assert_eq!(m.mode(&p, 5.0), Mode::StopInRed);
         let mut p = queued(6.0, 1.0);
