@@ -121,16 +121,18 @@ impl DecisionManager {
         if turned_green && p.v < STOPPED && p.d_r > 0.0 && p.d_r <= START_RANGE {
             self.start_in_green = true;
         }
-        if p.v >= START_RELEASE_SPEED || p.d_r <= 0.0 || p.phase != Phase::Green {
+        // Both IDM starts end once the ego is moving or past the line.
+        let started = p.v >= START_RELEASE_SPEED || p.d_r <= 0.0;
+        if started || p.phase != Phase::Green {
             self.start_in_green = false;
         }
         if leader_pulls_away(p) {
             self.queue_start = true;
         }
-        // Released when moving, past the line, or stopped again behind a stopped leader (the
-        // queue halted: the learned policy has the ego until the queue moves again).
+        // Queue start also ends when the ego stops again behind a stopped leader (the queue
+        // halted: the learned policy has the ego until the queue moves again).
         let halted = p.v < STOPPED && p.radar.v_f < STOPPED;
-        if p.v >= START_RELEASE_SPEED || p.d_r <= 0.0 || halted {
+        if started || halted {
             self.queue_start = false;
         }
         if emergency(p, eb_decel) {
@@ -159,10 +161,13 @@ pub fn rule_accel(mode: Mode, idm: &Idm, p: &Perception) -> Option<f64> {
     match mode {
         Mode::StopInRed => Some(idm_accel(idm, p, SignalCommit::Stop)),
         Mode::StartInGreen => Some(idm_accel(idm, p, SignalCommit::Undecided)),
-        Mode::QueueStart if p.phase == Phase::Green => {
-            Some(idm_accel(idm, p, SignalCommit::Undecided))
+        Mode::QueueStart => {
+            let commit = match p.phase {
+                Phase::Green => SignalCommit::Undecided,
+                Phase::Yellow | Phase::Red => SignalCommit::Stop,
+            };
+            Some(idm_accel(idm, p, commit))
         }
-        Mode::QueueStart => Some(idm_accel(idm, p, SignalCommit::Stop)),
         Mode::Emergency | Mode::Learned => None,
     }
 }
