@@ -141,3 +141,93 @@ fn bad_front_arguments_are_explained() {
     }
     assert!(!Path::new(out).join("front.png").exists());
 }
+
+/// A run keeps one policy per checkpoint, `--snapshots` puts each on the front, and
+/// `--select` copies the one with the least priced total among the safe ones.
+#[test]
+fn snapshots_of_a_run_go_on_the_front_and_select_copies_the_cheapest() {
+    let (run, out) = (temp("snap-run"), temp("snap-front"));
+    std::fs::remove_dir_all(&run).ok();
+    let train = [
+        "--preset",
+        "smoke",
+        "--steps",
+        "300",
+        "--set",
+        "checkpoint_every=100",
+        "--out",
+        run.to_str().unwrap(),
+    ];
+    assert_ok(&ecodrive("train", &train));
+    let snap = |step: &str| run.join("snapshots").join(step);
+    for step in ["100", "200", "300"] {
+        assert!(
+            snap(step).join("manifest.json").is_file(),
+            "snapshot {step}"
+        );
+    }
+    let read = |p: &Path| std::fs::read(p).unwrap();
+    // The last snapshot is the run's exported policy.
+    assert_eq!(
+        read(&snap("300").join("policy.safetensors")),
+        read(&run.join("policy.safetensors"))
+    );
+    let price = 4000.0;
+    let args = [
+        "--scenarios",
+        "C30S20",
+        "--seeds",
+        "1",
+        "--graph-prices",
+        "none",
+        "--oracle-prices",
+        "none",
+        "--snapshots",
+        run.to_str().unwrap(),
+        "--select",
+        "4000",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    assert_ok(&ecodrive("front", &args));
+    let csv = std::fs::read_to_string(out.join("front.csv")).unwrap();
+    let hrl: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .filter(|f: &Vec<&str>| f[0] == "HRL")
+        .collect();
+    let labels: Vec<&str> = hrl.iter().map(|f| f[1]).collect();
+    assert_eq!(labels, ["100", "200", "300"]);
+    let safe = |f: &[&str]| f[3] == f[4] && f[5] == "0" && f[6] == "0";
+    let score =
+        |f: &[&str]| f[7].parse::<f64>().unwrap() + price / 1000.0 * f[8].parse::<f64>().unwrap();
+    let best = hrl
+        .iter()
+        .filter(|f| safe(f))
+        .min_by(|a, b| score(a).total_cmp(&score(b)))
+        .expect("no safe snapshot");
+    assert_eq!(
+        read(&out.join("selected").join("policy.safetensors")),
+        read(&snap(best[1]).join("policy.safetensors"))
+    );
+    let md = std::fs::read_to_string(out.join("selected.md")).unwrap();
+    assert!(md.contains(&format!("HRL {} (selected)", best[1])), "{md}");
+
+    // A run without snapshots, and a price out of range, are refused with the reason.
+    let empty = temp("snap-empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    for (flag, value, why) in [
+        ("--snapshots", empty.to_str().unwrap(), "no "),
+        ("--select", "1e9", "time price"),
+        ("--select", "NaN", "time price"),
+    ] {
+        let mut bad: Vec<&str> = args.to_vec();
+        let i = bad.iter().position(|a| *a == flag).unwrap();
+        bad[i + 1] = value;
+        let run = ecodrive("front", &bad);
+        assert!(!run.status.success());
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert!(err.contains(why), "{flag} {value}: {err}");
+    }
+}

@@ -11,6 +11,8 @@ use ecodrive_core::{Policy, WorldConfig};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+use crate::cmd::export::{MANIFEST, WEIGHTS};
+
 /// Drivers of the ego that the command line knows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum PolicyName {
@@ -49,15 +51,21 @@ impl DriverArgs {
 static HRL_WEIGHTS: OnceLock<Weights> = OnceLock::new();
 
 /// Reads `policy.safetensors` with the `manifest.json` beside it, or a folder holding both.
+/// The weights and manifest files of `--weights PATH`: a policy folder's two files, or a
+/// safetensors file and the manifest beside it.
+pub fn weight_files(path: &Path) -> (PathBuf, PathBuf) {
+    if path.is_dir() {
+        (path.join(WEIGHTS), path.join(MANIFEST))
+    } else {
+        (path.to_path_buf(), path.with_file_name(MANIFEST))
+    }
+}
+
 pub fn read_weights(path: &Path) -> Result<Weights> {
     if !path.exists() {
         anyhow::bail!("weights {}: no such file or folder", path.display());
     }
-    let (weights, manifest) = if path.is_dir() {
-        (path.join("policy.safetensors"), path.join("manifest.json"))
-    } else {
-        (path.to_path_buf(), path.with_file_name("manifest.json"))
-    };
+    let (weights, manifest) = weight_files(path);
     let read = |p: &Path| std::fs::read(p).with_context(|| format!("reading {}", p.display()));
     let json = String::from_utf8(read(&manifest)?).context("manifest.json is not UTF-8")?;
     Weights::from_bytes(&json, &read(&weights)?, &Device::Cpu)

@@ -5,6 +5,7 @@
 //! saving over IDM. docs/results.md explains the figure.
 
 mod args;
+mod select;
 mod table;
 
 use std::path::PathBuf;
@@ -46,6 +47,15 @@ pub struct Args {
     /// safetensors file itself); repeat for more.
     #[arg(long = "hrl", value_name = "LABEL:FOLDER")]
     hrl: Vec<HrlFolder>,
+    /// A training run folder whose every policy snapshot (`snapshots/STEP/`, one per
+    /// checkpoint) becomes an HRL point labelled by its step, e.g. `400k`; repeatable.
+    #[arg(long = "snapshots", value_name = "RUN")]
+    snapshots: Vec<PathBuf>,
+    /// Pick the HRL point with the least energy + PRICE x travel time (PRICE in J/s: the
+    /// recipe's own time price, 6000 for the shipped one) among those whose every run
+    /// completed safely; copy it to OUT/selected/ and the scores to OUT/selected.md.
+    #[arg(long, value_name = "PRICE")]
+    select: Option<f64>,
     /// World configuration (TOML); none means the spec's defaults.
     #[arg(long)]
     config: Option<PathBuf>,
@@ -77,7 +87,7 @@ struct Entry {
 
 /// The points of the arguments, in table order: IDM, Graph by price, the oracle by
 /// price, the networks in the order given.
-fn entries(cfg: &WorldConfig, a: &Args) -> Result<Vec<Entry>> {
+fn entries(cfg: &WorldConfig, a: &Args, hrl: &[HrlFolder]) -> Result<Vec<Entry>> {
     let graph = |price: f64| -> Result<GraphPolicy> {
         let params = GraphParams {
             time_weight: price,
@@ -108,7 +118,7 @@ fn entries(cfg: &WorldConfig, a: &Args) -> Result<Vec<Entry>> {
             });
         }
     }
-    for (i, f) in a.hrl.iter().enumerate() {
+    for (i, f) in hrl.iter().enumerate() {
         out.push(Entry {
             family: Family::Hrl,
             label: f.label.clone(),
@@ -235,13 +245,17 @@ fn points(entries: &[Entry], results: &[Vec<RunMetrics>], measure: Measure) -> V
 
 pub fn run(a: Args) -> Result<()> {
     let cfg = load_config(a.config.as_ref())?;
-    args::check_folders(&a.hrl)?;
+    if let Some(price) = a.select {
+        select::check_price(price)?;
+    }
+    let mut hrl = a.hrl.clone();
+    hrl.extend(select::snapshot_folders(&a.snapshots)?);
+    args::check_folders(&hrl)?;
     anyhow::ensure!(
         !a.scenarios.0.is_empty(),
         "--scenarios none leaves nothing to run: the front needs scenarios"
     );
-    let networks = a
-        .hrl
+    let networks = hrl
         .iter()
         .map(|f| {
             let w = read_weights(&f.path).with_context(|| format!("--hrl {}", f.label))?;
@@ -251,7 +265,7 @@ pub fn run(a: Args) -> Result<()> {
             Ok(w)
         })
         .collect::<Result<Vec<Weights>>>()?;
-    let entries = entries(&cfg, &a)?;
+    let entries = entries(&cfg, &a, &hrl)?;
     let runs: Vec<(Scenario, u64)> = a
         .scenarios
         .0
@@ -313,5 +327,8 @@ pub fn run(a: Args) -> Result<()> {
     );
     print!("{md}");
     println!("wrote {}", png.display());
+    if let Some(price) = a.select {
+        print!("\n{}", select::select(&points, &hrl, price, &a.out)?);
+    }
     Ok(())
 }

@@ -19,6 +19,8 @@ use crate::train::{TrainConfig, Trainer};
 
 /// Checkpoint file inside the run folder.
 pub const CHECKPOINT: &str = "checkpoint.bin";
+/// Folder of the run's policy snapshots, one subfolder per checkpoint's step.
+pub const SNAPSHOTS: &str = "snapshots";
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -207,7 +209,16 @@ fn status(t: &Trainer) -> String {
 
 fn save(t: &Trainer, out: &Path) -> Result<()> {
     checkpoint::save(t, &out.join(CHECKPOINT))?;
+    // The policy of every checkpoint is kept: the last is not always the best (a run's
+    // policies swing by 10 s a trip between checkpoints, docs/training.md), and
+    // `ecodrive front --snapshots --select` picks among them.
+    crate::cmd::export::write_policy(t, &snapshot_dir(out, t.step))?;
     log::write_curves(&out.join("curves.png"), &t.journeys)
+}
+
+/// The folder of the policy snapshot at `step` in a run folder.
+pub fn snapshot_dir(run: &Path, step: u64) -> PathBuf {
+    run.join(SNAPSHOTS).join(step.to_string())
 }
 
 /// Final checkpoint, log, curves and the exported policy (`weights.safetensors` +
