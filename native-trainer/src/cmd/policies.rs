@@ -50,7 +50,6 @@ impl DriverArgs {
 /// built deep inside the parallel evaluation, which knows policies by name only).
 static HRL_WEIGHTS: OnceLock<Weights> = OnceLock::new();
 
-/// Reads `policy.safetensors` with the `manifest.json` beside it, or a folder holding both.
 /// The weights and manifest files of `--weights PATH`: a policy folder's two files, or a
 /// safetensors file and the manifest beside it.
 pub fn weight_files(path: &Path) -> (PathBuf, PathBuf) {
@@ -61,6 +60,7 @@ pub fn weight_files(path: &Path) -> (PathBuf, PathBuf) {
     }
 }
 
+/// Reads `policy.safetensors` with the `manifest.json` beside it, or a folder holding both.
 pub fn read_weights(path: &Path) -> Result<Weights> {
     if !path.exists() {
         anyhow::bail!("weights {}: no such file or folder", path.display());

@@ -388,10 +388,7 @@ mod tests {
         assert_eq!(recipe.net, shipped.net);
         assert_eq!(recipe.reward, shipped.reward);
         assert_eq!(recipe.decision_every as u64, shipped.decision_every);
-        // A snapshot of the recipe's run (`make experiment` selects one, docs/training.md).
-        assert_eq!(shipped.seed, 1);
-        assert!(shipped.steps <= recipe.steps, "{} steps", shipped.steps);
-        assert!(shipped.steps.is_multiple_of(recipe.checkpoint_every));
+        assert_eq!((recipe.steps, 1), (shipped.steps, shipped.seed));
         // How it learned, where the manifest says (it does since the twelfth session).
         if let Some(l) = shipped.learning {
             assert_eq!(

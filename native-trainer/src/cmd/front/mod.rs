@@ -52,8 +52,9 @@ pub struct Args {
     #[arg(long = "snapshots", value_name = "RUN")]
     snapshots: Vec<PathBuf>,
     /// Pick the HRL point with the least energy + PRICE x travel time (PRICE in J/s: the
-    /// recipe's own time price, 6000 for the shipped one) among those whose every run
-    /// completed safely; copy it to OUT/selected/ and the scores to OUT/selected.md.
+    /// recipe's own time price, 8000 for `recipes/shipped.json`, 6000 for
+    /// `recipes/vector-demo.json`) among those whose every run completed safely; copy it
+    /// to OUT/selected/ and the scores to OUT/selected.md.
     #[arg(long, value_name = "PRICE")]
     select: Option<f64>,
     /// World configuration (TOML); none means the spec's defaults.

@@ -210,15 +210,11 @@ fn status(t: &Trainer) -> String {
 fn save(t: &Trainer, out: &Path) -> Result<()> {
     checkpoint::save(t, &out.join(CHECKPOINT))?;
     // The policy of every checkpoint is kept: the last is not always the best (a run's
-    // policies swing by 10 s a trip between checkpoints, docs/training.md), and
+    // policies 50,000 decisions apart differ by 10 s a trip, docs/training.md), and
     // `ecodrive front --snapshots --select` picks among them.
-    crate::cmd::export::write_policy(t, &snapshot_dir(out, t.step))?;
+    let snapshot = out.join(SNAPSHOTS).join(t.step.to_string());
+    crate::cmd::export::write_policy(t, &snapshot)?;
     log::write_curves(&out.join("curves.png"), &t.journeys)
-}
-
-/// The folder of the policy snapshot at `step` in a run folder.
-pub fn snapshot_dir(run: &Path, step: u64) -> PathBuf {
-    run.join(SNAPSHOTS).join(step.to_string())
 }
 
 /// Final checkpoint, log, curves and the exported policy (`weights.safetensors` +
