@@ -246,12 +246,12 @@ fn points(entries: &[Entry], results: &[Vec<RunMetrics>], measure: Measure) -> V
 
 pub fn run(a: Args) -> Result<()> {
     let cfg = load_config(a.config.as_ref())?;
-    if let Some(price) = a.select {
-        select::check_price(price)?;
-    }
     let mut hrl = a.hrl.clone();
     hrl.extend(select::snapshot_folders(&a.snapshots)?);
     args::check_folders(&hrl)?;
+    if let Some(price) = a.select {
+        select::check(price, hrl.len())?;
+    }
     anyhow::ensure!(
         !a.scenarios.0.is_empty(),
         "--scenarios none leaves nothing to run: the front needs scenarios"

@@ -71,8 +71,12 @@ fn step_label(step: u64) -> String {
     }
 }
 
-/// Checks `--select`'s time price, J/s.
-pub fn check_price(price: f64) -> Result<()> {
+/// Checks `--select`'s time price (J/s) and that there are networks to pick among, before
+/// any run.
+pub fn check(price: f64, networks: usize) -> Result<()> {
+    if networks == 0 {
+        bail!("--select picks among trained networks: give --hrl or --snapshots");
+    }
     if !(price.is_finite() && (0.0..=MAX_PRICE).contains(&price)) {
         bail!(
             "--select {price}: the time price must be a finite number of J/s in [0, {MAX_PRICE}]"
@@ -86,12 +90,16 @@ fn score(p: &Point, price: f64) -> f64 {
     p.energy_kj + price / 1000.0 * p.travel_time_s
 }
 
-/// Index into `folders` (the HRL points in order) of the one with the least score among
-/// those whose every run completed without a collision or a red-light entry.
+/// Every run completed without a collision or a red-light entry.
+fn safe(p: &Point) -> bool {
+    p.completed == p.runs && p.collisions == 0 && p.red_light_entries == 0
+}
+
+/// Index among the HRL points (in order) of the safe one with the least score.
 fn pick(hrl: &[&Point], price: f64) -> Option<usize> {
     hrl.iter()
         .enumerate()
-        .filter(|(_, p)| p.completed == p.runs && p.collisions == 0 && p.red_light_entries == 0)
+        .filter(|(_, p)| safe(p))
         .min_by(|a, b| score(a.1, price).total_cmp(&score(b.1, price)))
         .map(|(i, _)| i)
 }
@@ -101,9 +109,6 @@ fn pick(hrl: &[&Point], price: f64) -> Option<usize> {
 /// report.
 pub fn select(points: &[Point], folders: &[HrlFolder], price: f64, out: &Path) -> Result<String> {
     let hrl: Vec<&Point> = points.iter().filter(|p| p.family == Family::Hrl).collect();
-    if hrl.is_empty() {
-        bail!("--select picks among trained networks: give --hrl or --snapshots");
-    }
     let Some(best) = pick(&hrl, price) else {
         bail!("--select: no network completed every run without a collision or a red-light entry");
     };
@@ -115,7 +120,6 @@ pub fn select(points: &[Point], folders: &[HrlFolder], price: f64, out: &Path) -
         price / 1000.0
     );
     for (i, (p, f)) in hrl.iter().zip(folders).enumerate() {
-        let safe = p.completed == p.runs && p.collisions == 0 && p.red_light_entries == 0;
         let _ = writeln!(
             md,
             "| {}{} | {} | {:.1} | {:.2} | {:.1} | {} |",
@@ -125,7 +129,7 @@ pub fn select(points: &[Point], folders: &[HrlFolder], price: f64, out: &Path) -
             p.energy_kj,
             p.travel_time_s,
             score(p, price),
-            if safe { "yes" } else { "no" },
+            if safe(p) { "yes" } else { "no" },
         );
     }
     let chosen = &folders[best];
@@ -184,9 +188,10 @@ mod tests {
     fn labels_and_prices() {
         assert_eq!(step_label(400_000), "400k");
         assert_eq!(step_label(300), "300");
-        assert!(check_price(6000.0).is_ok());
+        assert!(check(6000.0, 1).is_ok());
+        assert!(check(6000.0, 0).is_err());
         for bad in [f64::NAN, -1.0, 1e9] {
-            assert!(check_price(bad).is_err(), "{bad}");
+            assert!(check(bad, 1).is_err(), "{bad}");
         }
     }
 }
