@@ -12,10 +12,17 @@ EXPERIMENT_OUT ?= runs/experiment
 # The shipped policy's recipe (a whole training config: the `cpu` preset, 500,000
 # decisions of 0.24 s, energy 0.8 with the exit debt charged as it accrues, time priced at
 # 8 kJ/s, gamma 0.997, 5-step returns, a quarter of the trips GBTPA's demonstrations;
-# docs/training.md says why); `make experiment EXPERIMENT_RECIPE=recipes/vector-demo.json`
-# trains its `vector` version at 6 kJ/s, recipes/camera-hold-500k.json, camera-hold-200k.json and
-# camera-45k.json the policies shipped before, or any run's own config.json.
+# docs/training.md says why); `make experiment EXPERIMENT_RECIPE=recipes/vector-demo.json
+# EXPERIMENT_PRICE=6000` trains its `vector` version at 6 kJ/s, recipes/camera-hold-500k.json,
+# camera-hold-200k.json and camera-45k.json the policies shipped before, or any run's own
+# config.json.
 EXPERIMENT_RECIPE ?= recipes/shipped.json
+EXPERIMENT_SEED ?= 1
+# The policy is the run's snapshot with the least energy + EXPERIMENT_PRICE (J/s: the
+# recipe's own time price) x travel time on validation seeds of its own, never the
+# evaluation's: a run's last snapshot is not always its best (docs/training.md).
+EXPERIMENT_PRICE ?= 8000
+EXPERIMENT_VALIDATION ?= 1000..1019
 
 .PHONY: test deps check native wasm browser page pkg demo experiment bench python python-test
 
@@ -68,13 +75,16 @@ demo: pkg
 ## The paper's experiment (see README). It needs nothing but cargo: no install step.
 experiment:
 	$(CARGO) build --release -p ecodrive-trainer
-	# Train the recipe (continues an interrupted run), then export its network.
+	# Train the recipe (continues an interrupted run), keeping a snapshot per checkpoint.
 	if [[ -f $(EXPERIMENT_OUT)/train/checkpoint.bin ]]; then
 	  ./target/release/ecodrive train --out $(EXPERIMENT_OUT)/train --resume
 	else
-	  ./target/release/ecodrive train --recipe $(EXPERIMENT_RECIPE) --out $(EXPERIMENT_OUT)/train
+	  ./target/release/ecodrive train --recipe $(EXPERIMENT_RECIPE) --seed $(EXPERIMENT_SEED) --out $(EXPERIMENT_OUT)/train
 	fi
-	./target/release/ecodrive export --run $(EXPERIMENT_OUT)/train --out $(EXPERIMENT_OUT)/policy
+	# Select among the snapshots on the validation seeds: the pick goes to select/selected/.
+	./target/release/ecodrive front --snapshots $(EXPERIMENT_OUT)/train --select $(EXPERIMENT_PRICE) --seeds $(EXPERIMENT_VALIDATION) --graph-prices none --oracle-prices none --out $(EXPERIMENT_OUT)/select
+	rm -rf $(EXPERIMENT_OUT)/policy
+	cp -r $(EXPERIMENT_OUT)/select/selected $(EXPERIMENT_OUT)/policy
 	./target/release/ecodrive eval --policies idm,graph,hrl --weights $(EXPERIMENT_OUT)/policy --scenarios all --seeds 1..10 --out $(EXPERIMENT_OUT)
 
 ## Benchmarks (figures in docs/).

@@ -388,7 +388,21 @@ mod tests {
         assert_eq!(recipe.net, shipped.net);
         assert_eq!(recipe.reward, shipped.reward);
         assert_eq!(recipe.decision_every as u64, shipped.decision_every);
-        assert_eq!((recipe.steps, 1), (shipped.steps, shipped.seed));
+        // `make experiment` ships the snapshot it selects: one of the run's checkpoints,
+        // trained with the Makefile's seed.
+        assert!(
+            shipped.steps <= recipe.steps
+                && (shipped.steps == recipe.steps
+                    || shipped.steps.is_multiple_of(recipe.checkpoint_every)),
+            "{} decisions is not a checkpoint of the recipe's run",
+            shipped.steps
+        );
+        let makefile = std::fs::read_to_string(dir.join("../Makefile")).unwrap();
+        let seed = makefile
+            .lines()
+            .find_map(|l| l.strip_prefix("EXPERIMENT_SEED ?= "))
+            .expect("the Makefile sets EXPERIMENT_SEED");
+        assert_eq!(seed.trim().parse::<u64>().unwrap(), shipped.seed);
         // How it learned, where the manifest says (it does since the twelfth session).
         if let Some(l) = shipped.learning {
             assert_eq!(
