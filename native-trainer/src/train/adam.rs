@@ -55,6 +55,10 @@ impl Adam {
         })
     }
 
+    pub fn set_lr(&mut self, lr: f64) {
+        self.params.lr = lr;
+    }
+
     #[cfg(test)]
     pub fn steps(&self) -> u64 {
         self.t

@@ -41,6 +41,10 @@ impl CandleLearner {
         })
     }
 
+    pub fn set_lr(&mut self, lr: f64) {
+        self.adam.set_lr(lr);
+    }
+
     #[cfg(test)]
     pub fn updates(&self) -> u64 {
         self.adam.steps()

@@ -148,12 +148,16 @@ impl TrainConfig {
         ] {
             range(name, unit(v), "0..=1", v.to_string())?;
         }
-        range(
-            "learn.lr",
-            l.lr.is_finite() && l.lr > 0.0 && l.lr <= 1.0,
-            "0 < lr <= 1",
-            l.lr.to_string(),
-        )?;
+        for (name, v) in [("learn.lr", Some(l.lr)), ("learn.lr_end", l.lr_end)] {
+            if let Some(v) = v {
+                range(
+                    name,
+                    v.is_finite() && v > 0.0 && v <= 1.0,
+                    "0 < lr <= 1",
+                    v.to_string(),
+                )?;
+            }
+        }
         for (name, v) in [("learn.imitation", l.imitation), ("learn.margin", l.margin)] {
             range(
                 name,
@@ -209,6 +213,7 @@ impl TrainConfig {
         let net = preset.net();
         let learn = |lr| LearnConfig {
             lr,
+            lr_end: None,
             gamma: 0.99,
             double: true,
             imitation: 0.0,
@@ -292,6 +297,14 @@ impl TrainConfig {
         self.beta_start + (1.0 - self.beta_start) * f
     }
 
+    /// Adam's learning rate at `step`: linear from `learn.lr` to `learn.lr_end` over the
+    /// run, or `learn.lr` throughout.
+    pub fn lr(&self, step: u64) -> f64 {
+        let l = &self.learn;
+        let f = (step as f64 / self.steps.max(1) as f64).min(1.0);
+        l.lr_end.map_or(l.lr, |end| l.lr + (end - l.lr) * f)
+    }
+
     pub fn learns_at(&self, step: u64) -> bool {
         step >= self.observe && step.is_multiple_of(self.train_every)
     }
@@ -314,6 +327,21 @@ mod tests {
         assert!((c.beta(c.steps / 2) - 0.7).abs() < 1e-9);
         assert_eq!(c.beta(c.steps), 1.0);
         assert_eq!(c.beta(c.steps + 5), 1.0);
+    }
+
+    #[test]
+    fn the_learning_rate_is_constant_or_falls_linearly_to_lr_end() {
+        let c = TrainConfig::preset(Preset::Cpu);
+        assert_eq!((c.lr(0), c.lr(c.steps)), (c.learn.lr, c.learn.lr));
+        let c = c.with_sets(&["learn.lr_end=0.00005".into()]).unwrap();
+        assert_eq!(c.lr(0), 5e-4);
+        assert!((c.lr(c.steps / 2) - 2.75e-4).abs() < 1e-12);
+        assert!((c.lr(c.steps) - 5e-5).abs() < 1e-12);
+        assert_eq!(c.lr(c.steps * 2), c.lr(c.steps));
+        for bad in ["learn.lr_end=0", "learn.lr_end=-1e-4", "learn.lr_end=2"] {
+            let err = format!("{:#}", c.clone().with_sets(&[bad.into()]).unwrap_err());
+            assert!(err.contains("learn.lr_end"), "{bad}: {err}");
+        }
     }
 
     #[test]

@@ -21,6 +21,11 @@ pub use ecodrive_core::agent::obs::IMAGE_LEN;
 #[serde(deny_unknown_fields)]
 pub struct LearnConfig {
     pub lr: f64,
+    /// The learning rate at the end of the run, reached linearly from `lr` (None: `lr`
+    /// throughout). A smaller step late damps the greedy policy's swings from one
+    /// checkpoint to the next (docs/training.md).
+    #[serde(default)]
+    pub lr_end: Option<f64>,
     pub gamma: f64,
     /// Double-DQN targets: the online net picks the next action, the target net values it.
     pub double: bool,
@@ -159,6 +164,14 @@ impl Learner {
         match self {
             Self::Fast(l) => l.online_map(),
             Self::Candle(l) => l.online_map(),
+        }
+    }
+
+    /// Adam's learning rate from the next update on.
+    pub fn set_lr(&mut self, lr: f64) {
+        match self {
+            Self::Fast(l) => l.set_lr(lr),
+            Self::Candle(l) => l.set_lr(lr),
         }
     }
 

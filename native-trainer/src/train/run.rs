@@ -317,6 +317,7 @@ impl Trainer {
             let beta = self.cfg.beta(self.step);
             let sample = self.replay.sample(self.cfg.batch, beta, &mut self.sampler);
             let batch = self.batch(&sample.slots, sample.weights)?;
+            self.learner.set_lr(self.cfg.lr(self.step));
             let u = self
                 .learner
                 .update(&batch)

@@ -346,6 +346,10 @@ impl FastLearner {
         self.target_conv.clone_from(&self.online_conv);
     }
 
+    pub fn set_lr(&mut self, lr: f64) {
+        self.adam.params.lr = lr;
+    }
+
     /// The same names as the candle learner's state: `online.*`, `target.*`, `adam.m.*`,
     /// `adam.v.*`, and Adam's step count.
     pub fn state(&self) -> Result<(HashMap<String, Tensor>, u64)> {

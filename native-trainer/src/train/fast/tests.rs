@@ -40,6 +40,7 @@ fn batch(n: usize, camera: bool, seed: u64) -> Batch {
 fn learn() -> LearnConfig {
     LearnConfig {
         lr: 1e-3,
+        lr_end: None,
         gamma: 0.99,
         double: true,
         imitation: 0.0,
@@ -210,4 +211,51 @@ fn the_margin_loss_makes_the_demonstrated_action_greedy() {
     };
     assert_eq!(imitated(1.0), 16);
     assert!(imitated(0.0) < 16);
+}
+
+/// `set_lr` is the step size of the next update on both learners: Adam's first step moves
+/// every parameter by about lr (its moments are then g and g^2), so twice the rate moves
+/// each twice as far.
+#[test]
+fn set_lr_scales_the_next_step_on_both_learners() {
+    let net = Preset::Vector.net();
+    let b = batch(8, false, 11);
+    let flat = |map: HashMap<String, Tensor>| -> Vec<f32> {
+        let mut names: Vec<_> = map.keys().cloned().collect();
+        names.sort();
+        names
+            .iter()
+            .flat_map(|n| map[n].flatten_all().unwrap().to_vec1::<f32>().unwrap())
+            .collect()
+    };
+    let moved = |lr: f64, candle: bool| -> Vec<f32> {
+        let (before, after) = if candle {
+            let mut l = CandleLearner::new(&net, learn(), 3, &Device::Cpu).unwrap();
+            let before = flat(l.online_map().unwrap());
+            l.set_lr(lr);
+            l.update(&b).unwrap();
+            (before, flat(l.online_map().unwrap()))
+        } else {
+            let mut l = FastLearner::new(&net, learn(), 3).unwrap();
+            let before = flat(l.online_map().unwrap());
+            l.set_lr(lr);
+            l.update(&b).unwrap();
+            (before, flat(l.online_map().unwrap()))
+        };
+        after.iter().zip(&before).map(|(a, b)| a - b).collect()
+    };
+    for candle in [false, true] {
+        let (one, two) = (moved(1e-3, candle), moved(2e-3, candle));
+        let (mut n, mut big) = (0, 0);
+        for (x, y) in one.iter().zip(&two) {
+            if x.abs() > 5e-4 {
+                big += 1;
+                n += usize::from(((y / x) - 2.0).abs() < 1e-2);
+            }
+        }
+        assert!(
+            big > 100 && n == big,
+            "candle {candle}: {n} of {big} doubled"
+        );
+    }
 }
