@@ -36,6 +36,11 @@ pub struct EnvConfig {
     /// paper's agent). Off: raw control, the action is the ego's command (ablations of the
     /// rules; the ego can then collide and enter on red).
     pub rules: bool,
+    /// Range of the demand of resets without a given scenario, veh/h in every lane, drawn
+    /// per reset to a whole veh/h (as the stress sweep draws it); None keeps the world's
+    /// demand. Training at high demand meets the saturated queues the default 360 veh/h
+    /// rarely builds.
+    pub demand_vph: Option<[f64; 2]>,
 }
 
 impl Default for EnvConfig {
@@ -46,14 +51,33 @@ impl Default for EnvConfig {
             entry_speed_kph: [10.0, 50.0],
             camera: false,
             rules: true,
+            demand_vph: None,
         }
     }
 }
 
 impl EnvConfig {
+    /// The world with `demand` veh/h in every lane.
+    fn with_demand(&self, demand: f64) -> WorldConfig {
+        let mut world = self.world.clone();
+        world.traffic.demand = vec![demand; world.road.lanes];
+        world
+    }
+
     /// Checks every field; the world's configuration comes back validated, for the resets.
     pub fn validate(&self) -> Result<ValidConfig> {
         let world = ValidConfig::try_from(self.world.clone())?;
+        if let Some([lo, hi]) = self.demand_vph {
+            if !(lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo.ceil() <= hi.floor()) {
+                return Err(Error::range(
+                    "env.demand_vph",
+                    format!("[{lo}, {hi}]"),
+                    "0 <= low <= high, holding a whole number of veh/h",
+                ));
+            }
+            // The world checks the highest demand as it checks its own.
+            ValidConfig::try_from(self.with_demand(hi.floor()))?;
+        }
         let limit_kph = self.world.road.speed_limit * 3.6;
         let [lo, hi] = self.entry_speed_kph;
         if !(lo.is_finite()
@@ -147,6 +171,8 @@ pub struct Env {
     valid: ValidConfig,
     world: Option<World>,
     scenario: Option<Scenario>,
+    /// The current episode's drawn demand (`EnvConfig::demand_vph`), veh/h per lane.
+    demand: Option<f64>,
     /// The hybrid agent's physics step, the same as in evaluation.
     pilot: Pilot,
     /// What the ego perceives at the pending decision (its last perception once it has
@@ -163,6 +189,7 @@ impl Env {
             valid,
             world: None,
             scenario: None,
+            demand: None,
             pilot,
             at: None,
         })
@@ -193,6 +220,11 @@ impl Env {
         self.scenario
     }
 
+    /// The current episode's drawn demand, veh/h in every lane (None: the world's own).
+    pub fn demand(&self) -> Option<f64> {
+        self.demand
+    }
+
     /// The random entry of a training reset: cycle second uniform in [0, cycle), entry
     /// speed uniform in `entry_speed_kph`. Drawn from stream 1 of ChaCha8 seeded with
     /// `seed`, so it does not shift the traffic drawn from stream 0 of the same seed.
@@ -207,14 +239,35 @@ impl Env {
         Scenario::new(c, v)
     }
 
+    /// The reset's demand in every lane, veh/h: drawn from `seed`'s stream 2 (the entry
+    /// has stream 1, the traffic stream 0) within `demand_vph`, else None.
+    pub fn random_demand(&self, seed: u64) -> Option<f64> {
+        let [lo, hi] = self.cfg.demand_vph?;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(2);
+        Some(rng.random_range(lo.ceil() as u64..=hi.floor() as u64) as f64)
+    }
+
     /// Starts an episode: traffic from ChaCha8 seeded with `seed` (as every command seeds
     /// it, so a scenario here meets the same traffic as in evaluation), the ego entering
     /// as `scenario` says or, with None, at [`Env::random_entry`]. Runs the warm-up and
     /// the ego's entry step and returns the first observation.
     pub fn reset(&mut self, seed: u64, scenario: Option<Scenario>) -> Result<Obs> {
+        let demand = scenario
+            .is_none()
+            .then(|| self.random_demand(seed))
+            .flatten();
         let scenario = scenario.unwrap_or_else(|| self.random_entry(seed));
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut world = World::from_valid(&self.valid, Some(scenario.entry()), &mut rng)?;
+        let drawn;
+        let valid = match demand {
+            Some(d) => {
+                drawn = ValidConfig::try_from(self.cfg.with_demand(d))?;
+                &drawn
+            }
+            None => &self.valid,
+        };
+        let mut world = World::from_valid(valid, Some(scenario.entry()), &mut rng)?;
         while world.ego_run().is_none() {
             world.step(&EgoCommand::default());
         }
@@ -226,6 +279,7 @@ impl Env {
         self.at = Some(p);
         self.world = Some(world);
         self.scenario = Some(scenario);
+        self.demand = demand;
         self.pilot.obs().cloned()
     }
 

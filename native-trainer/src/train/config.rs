@@ -51,6 +51,10 @@ pub struct TrainConfig {
     /// The baseline that drives the demonstrations.
     #[serde(default)]
     pub demo_driver: Teacher,
+    /// Range of the training trips' demand, veh/h in every lane, drawn per trip (`--set
+    /// demand=[120,900]`, the stress sweep's range); None: the world's 360 veh/h.
+    #[serde(default)]
+    pub demand: Option<[f64; 2]>,
 }
 
 /// A baseline that demonstrates.
@@ -81,6 +85,24 @@ fn paper_decision_every() -> usize {
     EgoConfig::default().decision_every
 }
 
+/// `a=1,b=[2,3]` as `a=1` and `b=[2,3]`: commas inside brackets belong to the value.
+fn split_pairs(text: &str) -> Vec<&str> {
+    let (mut out, mut depth, mut start) = (Vec::new(), 0i32, 0);
+    for (i, c) in text.char_indices() {
+        match c {
+            '[' => depth += 1,
+            ']' => depth -= 1,
+            ',' if depth == 0 => {
+                out.push(&text[start..i]);
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    out.push(&text[start..]);
+    out
+}
+
 impl TrainConfig {
     /// The training environment: the default world, this run's reward, the camera when
     /// the network reads it.
@@ -91,6 +113,7 @@ impl TrainConfig {
             world,
             weights: self.reward,
             camera: self.net.conv.is_some(),
+            demand_vph: self.demand,
             ..EnvConfig::default()
         }
     }
@@ -182,7 +205,7 @@ impl TrainConfig {
     /// set, to values of their type.
     pub fn with_sets(self, pairs: &[String]) -> Result<Self> {
         let mut json = serde_json::to_value(&self)?;
-        for pair in pairs.iter().flat_map(|p| p.split(',')).map(str::trim) {
+        for pair in pairs.iter().flat_map(|p| split_pairs(p)).map(str::trim) {
             if pair.is_empty() {
                 continue;
             }
@@ -240,6 +263,7 @@ impl TrainConfig {
             decision_every: paper_decision_every(),
             demo: 0.0,
             demo_driver: Teacher::Graph,
+            demand: None,
         };
         match preset {
             Preset::Paper => base,
@@ -342,6 +366,23 @@ mod tests {
             let err = format!("{:#}", c.clone().with_sets(&[bad.into()]).unwrap_err());
             assert!(err.contains("learn.lr_end"), "{bad}: {err}");
         }
+    }
+
+    #[test]
+    fn set_takes_a_bracketed_value_whole_and_the_demand_range_reaches_the_env() {
+        assert_eq!(split_pairs("a=1,b=[2,3],c=x"), ["a=1", "b=[2,3]", "c=x"]);
+        let c = TrainConfig::preset(Preset::Vector)
+            .with_sets(&["n_step=3,demand=[120,900]".into()])
+            .unwrap();
+        assert_eq!((c.n_step, c.demand), (3, Some([120.0, 900.0])));
+        assert_eq!(c.env().demand_vph, Some([120.0, 900.0]));
+        let err = format!(
+            "{:#}",
+            TrainConfig::preset(Preset::Vector)
+                .with_sets(&["demand=[900,120]".into()])
+                .unwrap_err()
+        );
+        assert!(err.contains("demand"), "{err}");
     }
 
     #[test]

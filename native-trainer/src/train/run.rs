@@ -41,6 +41,9 @@ pub struct Journey {
     /// A baseline drove it (a demonstration), not the learner.
     #[serde(default)]
     pub demo: bool,
+    /// Its drawn demand, veh/h per lane (`TrainConfig::demand`); None: the world's.
+    #[serde(default)]
+    pub demand_vph: Option<f64>,
 }
 
 /// The running episode: enough to re-simulate it exactly on resume.
@@ -286,6 +289,7 @@ impl Trainer {
             collisions: m.collisions,
             red_light: m.red_light_violations,
             demo: self.ep.demo,
+            demand_vph: self.env.demand(),
         };
         self.journeys.push(journey.clone());
         self.episodes += 1;

@@ -325,3 +325,60 @@ fn a_policy_driving_the_environment_runs_exactly_as_in_evaluation() {
         }
     }
 }
+
+/// `demand_vph` gives each random reset its own demand, drawn from the seed (the same
+/// seed, the same demand and traffic), whole, within the range, into the world the
+/// episode runs; a reset at a given scenario keeps the world's demand, as evaluation
+/// does; a range the world cannot hold is refused by name.
+#[test]
+fn random_resets_draw_their_demand_from_the_seed() {
+    let cfg = EnvConfig {
+        demand_vph: Some([120.0, 900.0]),
+        ..EnvConfig::default()
+    };
+    let mut env = Env::new(cfg.clone()).unwrap();
+    let mut drawn = Vec::new();
+    for seed in 0..40 {
+        env.reset(seed, None).unwrap();
+        let d = env.demand().expect("a random reset draws a demand");
+        assert!((120.0..=900.0).contains(&d) && d.fract() == 0.0, "{d}");
+        assert_eq!(env.world().unwrap().config().traffic.demand, vec![d; 5]);
+        assert_eq!(env.random_demand(seed), Some(d));
+        drawn.push(d);
+    }
+    assert!(drawn.iter().any(|&d| d < 300.0) && drawn.iter().any(|&d| d > 700.0));
+    // The same seed replays the same traffic; a scenario's reset keeps 360 veh/h.
+    let count = |env: &mut Env, seed, scenario| {
+        env.reset(seed, scenario).unwrap();
+        env.world().unwrap().vehicles().len()
+    };
+    let mut again = Env::new(cfg.clone()).unwrap();
+    assert_eq!(count(&mut env, 7, None), count(&mut again, 7, None));
+    env.reset(7, Some(scenario("C30S20"))).unwrap();
+    assert_eq!(env.demand(), None);
+    assert_eq!(env.world().unwrap().config().traffic.demand, vec![360.0; 5]);
+    // Heavier demand, more vehicles on the road after the warm-up.
+    let busy = |lo: f64| {
+        let mut env = Env::new(EnvConfig {
+            demand_vph: Some([lo, lo]),
+            ..EnvConfig::default()
+        })
+        .unwrap();
+        count(&mut env, 3, None)
+    };
+    assert!(busy(900.0) > busy(120.0));
+    for bad in [
+        [500.0, 100.0],
+        [-1.0, 100.0],
+        [f64::NAN, 100.0],
+        [0.0, 1e9],
+        [0.2, 0.8],
+    ] {
+        let err = Env::new(EnvConfig {
+            demand_vph: Some(bad),
+            ..EnvConfig::default()
+        })
+        .unwrap_err();
+        assert!(err.to_string().contains("demand"), "{bad:?}: {err}");
+    }
+}

@@ -8,7 +8,7 @@ use anyhow::Result;
 use crate::plot::{Curve, curves};
 use crate::train::Journey;
 
-const HEADER: &str = "episode,step,scenario,epsilon,avg_speed_kph,energy_kj,gp_sum,lane_changes,return,travel_time_s,completed,collisions,red_light,demo";
+const HEADER: &str = "episode,step,scenario,epsilon,avg_speed_kph,energy_kj,gp_sum,lane_changes,return,travel_time_s,completed,collisions,red_light,demo,demand_vph";
 
 /// Rewrites the whole log (a run's journeys are few; a resumed run's log then matches its
 /// checkpoint exactly).
@@ -18,7 +18,7 @@ pub fn write_csv(path: &Path, journeys: &[Journey]) -> Result<()> {
     for j in journeys {
         writeln!(
             s,
-            "{},{},{},{:.5},{:.3},{:.3},{:.3},{},{:.3},{:.2},{},{},{},{}",
+            "{},{},{},{:.5},{:.3},{:.3},{:.3},{},{:.3},{:.2},{},{},{},{},{}",
             j.episode,
             j.step,
             j.scenario,
@@ -32,7 +32,8 @@ pub fn write_csv(path: &Path, journeys: &[Journey]) -> Result<()> {
             j.completed,
             j.collisions,
             j.red_light,
-            j.demo
+            j.demo,
+            j.demand_vph.map_or(String::new(), |d| d.to_string())
         )?;
     }
     crate::io::write_atomic(path, s.as_bytes())
