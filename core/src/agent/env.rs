@@ -250,8 +250,9 @@ impl Env {
 
     /// Starts an episode: traffic from ChaCha8 seeded with `seed` (as every command seeds
     /// it, so a scenario here meets the same traffic as in evaluation), the ego entering
-    /// as `scenario` says or, with None, at [`Env::random_entry`]. Runs the warm-up and
-    /// the ego's entry step and returns the first observation.
+    /// as `scenario` says or, with None, at [`Env::random_entry`] and in the demand of
+    /// [`Env::random_demand`]. Runs the warm-up and the ego's entry step and returns the
+    /// first observation.
     pub fn reset(&mut self, seed: u64, scenario: Option<Scenario>) -> Result<Obs> {
         let demand = scenario
             .is_none()

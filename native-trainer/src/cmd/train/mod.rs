@@ -55,7 +55,9 @@ pub struct Args {
     pub reward: Option<RewardWeights>,
     /// Any other training setting, as KEY=VALUE over config.json's fields (dotted for
     /// nested ones), e.g. `--set n_step=3,learn.gamma=0.995,decision_every=12,alpha=0`
-    /// (alpha 0: uniform replay). Applied after `--steps`; repeatable.
+    /// (alpha 0: uniform replay), `--set 'demand=[120,900]'` (each trip's demand drawn in
+    /// that range, veh/h per lane), `--set learn.lr_end=0.00005` (the learning rate falls
+    /// linearly to it). Applied after `--steps`; repeatable.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
     /// Continue from the run folder's checkpoint.
