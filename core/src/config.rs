@@ -290,6 +290,13 @@ impl TryFrom<WorldConfig> for ValidConfig {
 }
 
 impl WorldConfig {
+    /// This world with `demand` veh/h arriving in every lane.
+    pub fn with_demand(&self, demand: f64) -> WorldConfig {
+        let mut out = self.clone();
+        out.traffic.demand = vec![demand; self.road.lanes];
+        out
+    }
+
     /// Parses TOML (an empty string gives the defaults) and validates it.
     pub fn from_toml(text: &str) -> Result<Self> {
         let cfg: WorldConfig = toml::from_str(text).map_err(|e| Error::Config(e.to_string()))?;

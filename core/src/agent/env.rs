@@ -57,13 +57,6 @@ impl Default for EnvConfig {
 }
 
 impl EnvConfig {
-    /// The world with `demand` veh/h in every lane.
-    fn with_demand(&self, demand: f64) -> WorldConfig {
-        let mut world = self.world.clone();
-        world.traffic.demand = vec![demand; world.road.lanes];
-        world
-    }
-
     /// Checks every field; the world's configuration comes back validated, for the resets.
     pub fn validate(&self) -> Result<ValidConfig> {
         let world = ValidConfig::try_from(self.world.clone())?;
@@ -76,7 +69,7 @@ impl EnvConfig {
                 ));
             }
             // The world checks the highest demand as it checks its own.
-            ValidConfig::try_from(self.with_demand(hi.floor()))?;
+            ValidConfig::try_from(self.world.with_demand(hi.floor()))?;
         }
         let limit_kph = self.world.road.speed_limit * 3.6;
         let [lo, hi] = self.entry_speed_kph;
@@ -263,7 +256,7 @@ impl Env {
         let drawn;
         let valid = match demand {
             Some(d) => {
-                drawn = ValidConfig::try_from(self.cfg.with_demand(d))?;
+                drawn = ValidConfig::try_from(self.cfg.world.with_demand(d))?;
                 &drawn
             }
             None => &self.valid,

@@ -17,7 +17,6 @@ use ecodrive_core::world::DT;
 use ecodrive_core::{Scenario, WorldConfig};
 
 use crate::cmd::policies::{PolicyName, make_policy, read_weights};
-use crate::cmd::simulate::with_demand;
 use crate::io::write_atomic;
 
 #[derive(Debug, clap::Args)]
@@ -72,7 +71,7 @@ pub fn run(args: Args) -> Result<()> {
     let m = &weights.manifest;
     let mut world = WorldConfig::default();
     if let Some(d) = args.demand {
-        world = with_demand(&world, d);
+        world = world.with_demand(d);
     }
     world.ego.decision_every =
         usize::try_from(m.decision_every).context("the manifest's decision_every")?;

@@ -58,13 +58,6 @@ pub fn load_config(path: Option<&PathBuf>) -> Result<WorldConfig> {
 /// The longest `--duration`, s: a day.
 const MAX_DURATION_S: f64 = 86_400.0;
 
-/// `cfg` with `demand` veh/h arriving in every lane.
-pub fn with_demand(cfg: &WorldConfig, demand: f64) -> WorldConfig {
-    let mut out = cfg.clone();
-    out.traffic.demand = vec![demand; cfg.road.lanes];
-    out
-}
-
 /// A finished simulation: the trajectory as CSV text, its digest, the world at the end and
 /// the driver's short name.
 pub struct Simulated {
@@ -126,7 +119,7 @@ pub fn trajectory(
 pub fn run(args: Args) -> Result<()> {
     let mut cfg = load_config(args.config.as_ref())?;
     if let Some(d) = args.demand {
-        cfg = with_demand(&cfg, d);
+        cfg = cfg.with_demand(d);
     }
     let policy = args.driver.load()?;
     let name = policy;

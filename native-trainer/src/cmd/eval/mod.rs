@@ -20,7 +20,7 @@ pub use args::{ScenarioList, Seeds};
 pub(crate) use runs::{HEADER, Job, RunRecord, Sweep, progress_bar, row};
 
 use crate::cmd::policies::{PolicyName, prepare_weights};
-use crate::cmd::simulate::{load_config, with_demand};
+use crate::cmd::simulate::load_config;
 use crate::io::write_atomic;
 use stress::DemandRange;
 use summary::Summary;
@@ -84,7 +84,7 @@ pub fn run(args: Args) -> Result<()> {
         // Before any run: a demand the world refuses would otherwise end the sweep midway.
         let DemandRange(lo, hi) = args.stress.stress_demand;
         for d in [lo, hi] {
-            with_demand(&cfg, d)
+            cfg.with_demand(d)
                 .validate()
                 .with_context(|| format!("--stress-demand {lo}..{hi}"))?;
         }

@@ -17,7 +17,6 @@ use indicatif::{ProgressBar, ProgressState, ProgressStyle};
 use rayon::prelude::*;
 
 use crate::cmd::policies::{PolicyName, hrl_batch_source, make_policy, seeded};
-use crate::cmd::simulate::with_demand;
 use crate::plot::{PhaseSpan, Trace};
 
 /// Which part of an evaluation a run belongs to.
@@ -76,7 +75,7 @@ pub struct RunRecord {
 /// The configuration of one job: `cfg` with the job's demand, if it has one.
 fn job_config<'a>(cfg: &'a WorldConfig, job: &Job) -> Cow<'a, WorldConfig> {
     match job.demand {
-        Some(d) => Cow::Owned(with_demand(cfg, d)),
+        Some(d) => Cow::Owned(cfg.with_demand(d)),
         None => Cow::Borrowed(cfg),
     }
 }
