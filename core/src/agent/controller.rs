@@ -71,9 +71,18 @@ impl Controller {
         Self::default()
     }
 
-    /// Forgets the episode (manager state, held action, events).
+    /// The controller with the manager's queue start on or off
+    /// ([`DecisionManager::with_queue_start`]).
+    pub fn with_queue_start(on: bool) -> Self {
+        Self {
+            manager: DecisionManager::with_queue_start(on),
+            ..Self::default()
+        }
+    }
+
+    /// Forgets the episode (manager state, held action, events), keeping its rules.
     pub fn reset(&mut self) {
-        *self = Self::default();
+        *self = Self::with_queue_start(self.manager.queue_rule());
     }
 
     /// Starts a decision with the learned policy's action.

@@ -41,6 +41,10 @@ pub struct EnvConfig {
     /// demand. Training at high demand meets the saturated queues the default 360 veh/h
     /// rarely builds.
     pub demand_vph: Option<[f64; 2]>,
+    /// The manager's queue start (rule 3b) with `rules` on. It is part of the agent and
+    /// runs in evaluation and on the page; off, training trips run as they did before the
+    /// rule existed (the shipped policy was trained so).
+    pub queue_start: bool,
 }
 
 impl Default for EnvConfig {
@@ -52,6 +56,7 @@ impl Default for EnvConfig {
             camera: false,
             rules: true,
             demand_vph: None,
+            queue_start: true,
         }
     }
 }
@@ -176,7 +181,7 @@ pub struct Env {
 impl Env {
     pub fn new(cfg: EnvConfig) -> Result<Self> {
         let valid = cfg.validate()?;
-        let pilot = Pilot::new(Observer::new(None, cfg.camera));
+        let pilot = Pilot::new(Observer::new(None, cfg.camera)).with_queue_start(cfg.queue_start);
         Ok(Self {
             cfg,
             valid,

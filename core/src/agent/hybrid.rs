@@ -31,6 +31,12 @@ impl Pilot {
         }
     }
 
+    /// The pilot with the manager's queue start on or off (on in [`Pilot::new`]).
+    pub fn with_queue_start(mut self, on: bool) -> Self {
+        self.controller = Controller::with_queue_start(on);
+        self
+    }
+
     /// Forgets the episode; the next step is a first decision.
     pub fn reset(&mut self) {
         self.observer.reset();

@@ -99,17 +99,41 @@ pub fn leader_pulls_away(p: &Perception) -> bool {
         && p.radar.v_f >= QUEUE_LEADER_SPEED
 }
 
-/// The decision manager's memory.
-#[derive(Debug, Clone, Default, PartialEq)]
+/// The decision manager's memory, and whether rule (3b) runs at all.
+#[derive(Debug, Clone, PartialEq)]
 pub struct DecisionManager {
+    /// Queue start is part of the agent; off only to train as the agents before it were
+    /// trained (`queue_start=false` in a training config).
+    queue_rule: bool,
     start_in_green: bool,
     queue_start: bool,
     last_phase: Option<Phase>,
 }
 
+impl Default for DecisionManager {
+    fn default() -> Self {
+        Self::with_queue_start(true)
+    }
+}
+
 impl DecisionManager {
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// The manager with queue start on or off (the other rules always run).
+    pub fn with_queue_start(on: bool) -> Self {
+        Self {
+            queue_rule: on,
+            start_in_green: false,
+            queue_start: false,
+            last_phase: None,
+        }
+    }
+
+    /// Whether queue start runs.
+    pub fn queue_rule(&self) -> bool {
+        self.queue_rule
     }
 
     /// The mode for this physics step. Call it once per physics step, in order: the
@@ -126,7 +150,7 @@ impl DecisionManager {
         if started || p.phase != Phase::Green {
             self.start_in_green = false;
         }
-        if leader_pulls_away(p) {
+        if self.queue_rule && leader_pulls_away(p) {
             self.queue_start = true;
         }
         // Queue start also ends when the ego stops again behind a stopped leader (the queue
@@ -298,8 +322,10 @@ pub(crate) mod tests {
             let mut m = DecisionManager::new();
             assert_eq!(m.mode(&queued(gap, v_f), 5.0), Mode::Learned, "{gap} {v_f}");
         }
-        let mut m = DecisionManager::new();
         let p = queued(6.0, 1.0);
+        let mut off = DecisionManager::with_queue_start(false);
+        assert_eq!(off.mode(&p, 5.0), Mode::Learned, "the rule switched off");
+        let mut m = DecisionManager::new();
         assert_eq!(m.mode(&p, 5.0), Mode::QueueStart);
         // IDM toward the leader, and toward the stop line outside green.
         let idm = ego_idm();

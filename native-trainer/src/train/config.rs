@@ -55,6 +55,11 @@ pub struct TrainConfig {
     /// demand=[120,900]`, the stress sweep's range); None: the world's 360 veh/h.
     #[serde(default)]
     pub demand: Option<[f64; 2]>,
+    /// The hybrid agent's queue start in the training trips (`--set queue_start=false`:
+    /// off, as the shipped policy was trained, before the rule existed). Evaluation and
+    /// the page always run it.
+    #[serde(default = "on")]
+    pub queue_start: bool,
 }
 
 /// A baseline that demonstrates.
@@ -75,6 +80,10 @@ impl Teacher {
             Teacher::Idm => "idm",
         }
     }
+}
+
+fn on() -> bool {
+    true
 }
 
 fn one() -> usize {
@@ -114,6 +123,7 @@ impl TrainConfig {
             weights: self.reward,
             camera: self.net.conv.is_some(),
             demand_vph: self.demand,
+            queue_start: self.queue_start,
             ..EnvConfig::default()
         }
     }
@@ -264,6 +274,7 @@ impl TrainConfig {
             demo: 0.0,
             demo_driver: Teacher::Graph,
             demand: None,
+            queue_start: true,
         };
         match preset {
             Preset::Paper => base,
@@ -366,6 +377,24 @@ mod tests {
             let err = format!("{:#}", c.clone().with_sets(&[bad.into()]).unwrap_err());
             assert!(err.contains("learn.lr_end"), "{bad}: {err}");
         }
+    }
+
+    #[test]
+    fn queue_start_is_on_unless_set_off_and_the_switch_reaches_the_env() {
+        let c = TrainConfig::preset(Preset::Vector);
+        assert!(c.queue_start && c.env().queue_start);
+        // A config written before the switch existed trains with the rule, as it did.
+        let mut json = serde_json::to_value(&c).unwrap();
+        json.as_object_mut().unwrap().remove("queue_start");
+        assert!(
+            serde_json::from_value::<TrainConfig>(json)
+                .unwrap()
+                .queue_start
+        );
+        let off = c.clone().with_sets(&["queue_start=false".into()]).unwrap();
+        assert!(!off.queue_start && !off.env().queue_start);
+        let err = format!("{:#}", c.with_sets(&["queue_start=no".into()]).unwrap_err());
+        assert!(err.contains("queue_start"), "{err}");
     }
 
     #[test]

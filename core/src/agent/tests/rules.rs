@@ -186,9 +186,11 @@ fn a_red_light_is_stopped_for_and_left_on_green() {
 #[test]
 fn a_stopped_ego_follows_its_queue_when_the_leader_pulls_away() {
     // A policy that only brakes, entering at 10 km/h with a car standing 15 m ahead that
-    // drives off: it stops at once, and from then on only queue start moves it.
-    let distance = |leader: bool| {
+    // drives off: it stops at once, and from then on only queue start moves it (unless
+    // training switched the rule off).
+    let distance = |leader: bool, queue_start: bool| {
         let mut cfg = quiet();
+        cfg.queue_start = queue_start;
         if leader {
             cfg.world.initial.push(InitialVehicle {
                 kind: crate::world::VehicleType::C,
@@ -199,10 +201,14 @@ fn a_stopped_ego_follows_its_queue_when_the_leader_pulls_away() {
             });
         }
         let mut env = Env::new(cfg).unwrap();
-        env.reset(1, Some(scenario("C0S10"))).unwrap();
-        let steps: Vec<Step> = (0..200)
-            .map(|_| env.step(Action::FULL_BRAKE.index()).unwrap())
-            .collect();
+        // The second episode: a reset keeps the rules as configured.
+        let mut steps = Vec::new();
+        for _ in 0..2 {
+            env.reset(1, Some(scenario("C0S10"))).unwrap();
+            steps = (0..200)
+                .map(|_| env.step(Action::FULL_BRAKE.index()).unwrap())
+                .collect::<Vec<Step>>();
+        }
         let world = env.world().unwrap();
         assert_eq!(world.collisions(), 0);
         let starts = events(&steps)
@@ -210,12 +216,16 @@ fn a_stopped_ego_follows_its_queue_when_the_leader_pulls_away() {
             .count();
         (world.ego_vehicle().unwrap().x, starts)
     };
-    let (alone, starts) = distance(false);
+    let (alone, starts) = distance(false, true);
     assert!(alone < 2.0, "no leader, nothing to follow: {alone} m");
     assert_eq!(starts, 0);
-    let (queued, starts) = distance(true);
+    let (queued, starts) = distance(true, true);
     assert!(queued > 10.0, "followed the leader to {queued} m");
     assert!(starts > 0);
+    // Switched off, the rule never takes the ego.
+    let (stayed, starts) = distance(true, false);
+    assert!(stayed < 2.0, "queue start is off: {stayed} m");
+    assert_eq!(starts, 0);
 }
 
 #[test]
