@@ -11,7 +11,9 @@ DEPS := scripts/deps.sh
 EXPERIMENT_OUT ?= runs/experiment
 # The shipped policy's recipe (a whole training config: the `cpu` preset, 500,000
 # decisions of 0.24 s, energy 0.8 with the exit debt charged as it accrues, time priced at
-# 8 kJ/s, gamma 0.997, 5-step returns, a quarter of the trips GBTPA's demonstrations;
+# 8 kJ/s, gamma 0.997, 5-step returns, a quarter of the trips GBTPA's demonstrations,
+# training trips without queue start; on an AVX2 CPU its seed-1 run's last snapshot is the
+# shipped network bit for bit;
 # docs/training.md says why); `make experiment EXPERIMENT_RECIPE=recipes/vector-demo.json
 # EXPERIMENT_PRICE=6000` trains its `vector` version at 6 kJ/s, recipes/camera-hold-500k.json,
 # camera-hold-200k.json and camera-45k.json the policies shipped before, or any run's own

@@ -85,6 +85,10 @@ test('C30S20 at top speed ends with a results table of finite numbers, no consol
       // ... and the interval it decides at (physics steps of 0.02 s; the paper's 4).
       const every = Number(((manifest.decision_every ?? 4) * 0.02).toFixed(3));
       assert.match(status, new RegExp(`decisions of ${String(every).replace('.', '\\.')} s`));
+      // ... and a rule its training trips ran without.
+      if (manifest.learning?.queue_start === false) {
+        assert.match(status, /trained without the queue-start rule/);
+      }
     }
     await page.selectOption('#scenario', 'C30S20');
     await page.selectOption('#speed', 'max');

@@ -233,7 +233,8 @@ impl PolicyWeights {
 impl PolicyWeights {
     /// `{ preset, steps, seed, commit, parameters, usesCamera, reward, learning }` from the
     /// manifest (`reward`: `{ velocity, energy, time, lanechange, danger, gp, ... }`;
-    /// `learning`: `{ gamma, n_step, demo, demo_driver, imitation }`, absent in early ones).
+    /// `learning`: `{ gamma, n_step, demo, demo_driver, imitation, queue_start }`, absent in early
+    /// ones; `queue_start` since the seventeenth session).
     pub fn describe(&self) -> Result<JsValue, JsError> {
         let m = &self.weights.manifest;
         to_js(&PolicyInfo {

@@ -177,7 +177,7 @@ function describePolicy(info) {
   return `Trained policy loaded: ${info.preset} preset, ${steps} decisions of ${decisionSeconds(info)}, ${reward}${describeLearning(info.learning)}.`;
 }
 
-/** The discount, returns and demonstrations of the manifest's `learning` (absent before). */
+/** The discount, returns, demonstrations and training rules of the manifest's `learning` (absent before). */
 function describeLearning(l) {
   if (!l) return '';
   const parts = [`discount ${l.gamma} per decision`];
@@ -187,6 +187,7 @@ function describeLearning(l) {
     const margin = l.imitation > 0 ? `, imitated with a margin loss (weight ${l.imitation})` : '';
     parts.push(`${Math.round(l.demo * 100)}% of its training trips driven by ${who} as demonstrations${margin}`);
   }
+  if (l.queue_start === false) parts.push('trained without the queue-start rule it now drives with');
   return `; ${parts.join(', ')}`;
 }
 

@@ -61,6 +61,11 @@ pub struct Learning {
     pub demo_driver: String,
     /// Weight of DQfD's large-margin loss on the demonstrations (0: none).
     pub imitation: f64,
+    /// Whether its training trips ran the decision manager's queue start (absent before
+    /// the seventeenth session: runs of the fourteenth to sixteenth sessions ran it,
+    /// earlier ones had no such rule).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub queue_start: Option<bool>,
 }
 
 fn paper_decision_every() -> u64 {
@@ -247,6 +252,7 @@ mod tests {
                 demo: 0.25,
                 demo_driver: "graph".into(),
                 imitation: 1.0,
+                queue_start: Some(false),
             }),
             ..Manifest::new("vector", cfg, &scaling(), 1234, 11, "abc")
         };
@@ -261,6 +267,14 @@ mod tests {
         let early = Weights::from_bytes(&early.to_string(), &bytes, &dev).unwrap();
         assert_eq!(early.manifest.reward, RewardWeights::default());
         assert_eq!(early.manifest.learning, None);
+        // One written before the training switch for queue start: not known.
+        let mut unswitched: serde_json::Value = serde_json::from_str(&json).unwrap();
+        unswitched["learning"]
+            .as_object_mut()
+            .unwrap()
+            .remove("queue_start");
+        let unswitched = Weights::from_bytes(&unswitched.to_string(), &bytes, &dev).unwrap();
+        assert_eq!(unswitched.manifest.learning.unwrap().queue_start, None);
         let x = Tensor::arange(0f32, 2.0 * 4.0 * OBS_LEN as f32, &dev)
             .unwrap()
             .reshape((2, 4, OBS_LEN))

@@ -49,6 +49,7 @@ fn write(part: &PolicyPart, out: &Path) -> Result<()> {
             demo: part.cfg.demo,
             demo_driver: part.cfg.demo_driver.name().to_string(),
             imitation: part.cfg.learn.imitation,
+            queue_start: Some(part.cfg.queue_start),
         }),
         ..Manifest::new(
             part.cfg.preset.name(),

@@ -511,6 +511,11 @@ mod tests {
                 (recipe.demo, recipe.demo_driver.name()),
                 (l.demo, &*l.demo_driver)
             );
+            // Its training trips' queue start, where the manifest says.
+            assert_eq!(
+                recipe.queue_start,
+                l.queue_start.unwrap_or(recipe.queue_start)
+            );
         }
     }
 }
