@@ -201,14 +201,15 @@ fn a_stopped_ego_follows_its_queue_when_the_leader_pulls_away() {
             });
         }
         let mut env = Env::new(cfg).unwrap();
-        // The second episode: a reset keeps the rules as configured.
-        let mut steps = Vec::new();
-        for _ in 0..2 {
+        let mut episode = || {
             env.reset(1, Some(scenario("C0S10"))).unwrap();
-            steps = (0..200)
+            (0..200)
                 .map(|_| env.step(Action::FULL_BRAKE.index()).unwrap())
-                .collect::<Vec<Step>>();
-        }
+                .collect::<Vec<Step>>()
+        };
+        // The second episode is measured: a reset keeps the rules as configured.
+        episode();
+        let steps = episode();
         let world = env.world().unwrap();
         assert_eq!(world.collisions(), 0);
         let starts = events(&steps)
