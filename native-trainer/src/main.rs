@@ -38,6 +38,10 @@ enum Command {
     Train(cmd::train::Args),
     /// Write a run's trained network as policy.safetensors + manifest.json.
     Export(cmd::export::Args),
+    /// One network whose parameters are the mean of several snapshots' of one run.
+    Average(cmd::combine::Args),
+    /// An ensemble of trained networks (of several runs) acting on their mean Q-values.
+    Ensemble(cmd::combine::Args),
     /// A trained network driving one run greedily: per decision its Q-values, the reward's
     /// terms and the discounted return that followed, as CSV.
     Qvalues(cmd::qvalues::Args),
@@ -54,6 +58,8 @@ fn run() -> anyhow::Result<()> {
         Command::Front(args) => cmd::front::run(args),
         Command::Train(args) => cmd::train::run(args),
         Command::Export(args) => cmd::export::run(args),
+        Command::Average(args) => cmd::combine::run_average(args),
+        Command::Ensemble(args) => cmd::combine::run_ensemble(args),
         Command::Qvalues(args) => cmd::qvalues::run(args),
         Command::Bench(args) => cmd::bench::run(args),
     }

@@ -78,7 +78,12 @@ test('C30S20 at top speed ends with a results table of finite numbers, no consol
       // The status names the network and what it was trained for, from its manifest.
       const manifest = JSON.parse(await readFile(join(www, 'policy', 'manifest.json'), 'utf8'));
       const status = await page.$eval('#status', (e) => e.textContent);
-      assert.match(status, new RegExp(`Trained policy loaded: ${manifest.preset} preset`));
+      const ensemble = manifest.ensemble ? `an ensemble of ${manifest.ensemble.length} networks acting on their mean Q-values, ` : '';
+      const averaged = manifest.averaged ? `the mean of ${manifest.averaged.length} snapshots' parameters, ` : '';
+      assert.ok(
+        status.startsWith(`Trained policy loaded: ${ensemble}${averaged}${manifest.preset} preset`),
+        status,
+      );
       const energy = manifest.reward?.energy ?? 0.1;
       const named = new RegExp(`energy weight ${energy} \\(paper 0\\.1\\)`);
       assert.match(status, energy === 0.1 ? /the paper's reward/ : named);

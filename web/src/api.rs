@@ -201,6 +201,10 @@ struct PolicyInfo {
     reward: ecodrive_core::agent::RewardWeights,
     /// Its discount, returns and demonstrations (null for early manifests).
     learning: Option<ecodrive_core::network::weights::Learning>,
+    /// Networks whose mean Q-values it acts on (1: one network, not an ensemble).
+    members: usize,
+    /// The snapshots' steps its parameters are the mean of (null: as trained).
+    averaged: Option<Vec<u64>>,
 }
 
 /// Loads a policy from its manifest (JSON text) and safetensors bytes; throws with the
@@ -231,22 +235,27 @@ impl PolicyWeights {
 
 #[wasm_bindgen]
 impl PolicyWeights {
-    /// `{ preset, steps, seed, commit, parameters, usesCamera, reward, learning }` from the
-    /// manifest (`reward`: `{ velocity, energy, time, lanechange, danger, gp, ... }`;
-    /// `learning`: `{ gamma, n_step, demo, demo_driver, imitation, queue_start }`, absent in early
-    /// ones; `queue_start` since the seventeenth session).
+    /// `{ preset, steps, seed, commit, parameters, usesCamera, reward, learning, members,
+    /// averaged }` from the manifest (`reward`: `{ velocity, energy, time, lanechange,
+    /// danger, gp, ... }`; `learning`: `{ gamma, n_step, demo, demo_driver, imitation,
+    /// queue_start }`, absent in early ones; `queue_start` since the seventeenth session;
+    /// `members`: networks of an ensemble, 1 for one; `averaged`: the snapshots' steps of a
+    /// mean of parameters, or null). `parameters` counts every member's.
     pub fn describe(&self) -> Result<JsValue, JsError> {
         let m = &self.weights.manifest;
+        let members = m.ensemble.as_ref().map_or(1, Vec::len);
         to_js(&PolicyInfo {
             preset: m.preset.clone(),
             steps: m.steps,
             seed: m.seed,
             commit: m.commit.clone(),
-            parameters: m.net.parameter_count(),
+            parameters: m.net.parameter_count() * members,
             uses_camera: self.weights.net.uses_camera(),
             decision_seconds: m.decision_every as f64 * ecodrive_core::world::DT,
             reward: m.reward,
             learning: m.learning.clone(),
+            members,
+            averaged: m.averaged.clone(),
         })
     }
 }

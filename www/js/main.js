@@ -174,7 +174,15 @@ function describePolicy(info) {
   }
   const reward = changed.length ? `reward: ${changed.join(', ')}` : "the paper's reward";
   const steps = info.steps.toLocaleString('en');
-  return `Trained policy loaded: ${info.preset} preset, ${steps} decisions of ${decisionSeconds(info)}, ${reward}${describeLearning(info.learning)}.`;
+  return `Trained policy loaded: ${describeNetworks(info)}${info.preset} preset, ${steps} decisions of ${decisionSeconds(info)}, ${reward}${describeLearning(info.learning)}.`;
+}
+
+/** An ensemble's size or a mean of snapshots, as the manifest records them. */
+function describeNetworks(info) {
+  const parts = [];
+  if (info.members > 1) parts.push(`an ensemble of ${info.members} networks acting on their mean Q-values`);
+  if (info.averaged) parts.push(`the mean of ${info.averaged.length} snapshots' parameters`);
+  return parts.length ? `${parts.join(', ')}, ` : '';
 }
 
 /** The discount, returns, demonstrations and training rules of the manifest's `learning` (absent before). */

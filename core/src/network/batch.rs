@@ -456,9 +456,9 @@ impl Streams {
     }
 }
 
-/// The network's parameters, laid out for the kernel, and the camera stream's buffers.
+/// One network's parameters, laid out for the kernel, and the camera stream's buffers.
 #[derive(Debug, Clone)]
-pub struct BatchNet {
+struct Member {
     /// The camera stream (None: the vector-only variant).
     convs: Option<Convs>,
     /// Length of one image's camera features.
@@ -467,29 +467,17 @@ pub struct BatchNet {
     streams: Streams,
 }
 
-impl BatchNet {
-    /// Reads the parameters of a network of shape `cfg` (the names [`super::QNetwork::new`]
-    /// reads).
-    pub fn new(cfg: &NetConfig, vb: VarBuilder) -> Result<Self> {
-        cfg.validate()?;
+impl Member {
+    fn new(cfg: &NetConfig, vb: &VarBuilder) -> Result<Self> {
         Ok(Self {
-            convs: cfg.conv.map(|c| Convs::new(&vb, c)).transpose()?,
+            convs: cfg.conv.map(|c| Convs::new(vb, c)).transpose()?,
             image_features: cfg.image_features(),
-            lstm: Lstm::new(&vb, cfg.lstm)?,
-            streams: Streams::new(&vb, cfg)?,
+            lstm: Lstm::new(vb, cfg.lstm)?,
+            streams: Streams::new(vb, cfg)?,
         })
     }
 
-    pub fn uses_camera(&self) -> bool {
-        self.convs.is_some()
-    }
-
-    /// Q-values of each observation, row i bit for bit those of `obs[i]` alone. Mutable
-    /// for the camera stream's buffers, which live as long as the network.
-    pub fn q_values(&mut self, obs: &[&Obs]) -> Result<Vec<[f32; ACTION_COUNT]>> {
-        if obs.is_empty() {
-            return Ok(Vec::new());
-        }
+    fn q_values(&mut self, obs: &[&Obs]) -> Result<Vec<[f32; ACTION_COUNT]>> {
         let h = self.lstm.last_h(obs)?;
         let h = Matrix::new(&h, self.lstm.hidden);
         let Some(convs) = &mut self.convs else {
@@ -509,6 +497,59 @@ impl BatchNet {
             a: Matrix::new(&features, len),
             b: h,
         })
+    }
+}
+
+/// A trained network for inference, or an ensemble of several of one shape whose Q-values
+/// are the mean of theirs (the members in order, so the bits do not depend on the batch).
+#[derive(Debug, Clone)]
+pub struct BatchNet {
+    members: Vec<Member>,
+}
+
+impl BatchNet {
+    /// Reads the parameters of a network of shape `cfg` (the names [`super::QNetwork::new`]
+    /// reads).
+    pub fn new(cfg: &NetConfig, vb: VarBuilder) -> Result<Self> {
+        Self::ensemble(cfg, &[vb])
+    }
+
+    /// An ensemble of networks of shape `cfg`, one per builder (at least one).
+    pub fn ensemble(cfg: &NetConfig, vbs: &[VarBuilder]) -> Result<Self> {
+        cfg.validate()?;
+        if vbs.is_empty() {
+            return Err(Error::Weights("an ensemble needs a network".into()));
+        }
+        let members = vbs
+            .iter()
+            .map(|vb| Member::new(cfg, vb))
+            .collect::<Result<_>>()?;
+        Ok(Self { members })
+    }
+
+    pub fn uses_camera(&self) -> bool {
+        self.members[0].convs.is_some()
+    }
+
+    /// Q-values of each observation, row i bit for bit those of `obs[i]` alone. Mutable
+    /// for the camera stream's buffers, which live as long as the network.
+    pub fn q_values(&mut self, obs: &[&Obs]) -> Result<Vec<[f32; ACTION_COUNT]>> {
+        if obs.is_empty() {
+            return Ok(Vec::new());
+        }
+        let (first, rest) = self.members.split_first_mut().expect("one member at least");
+        let mut q = first.q_values(obs)?;
+        if rest.is_empty() {
+            return Ok(q);
+        }
+        for member in rest {
+            for (sum, row) in q.iter_mut().zip(member.q_values(obs)?) {
+                sum.iter_mut().zip(row).for_each(|(s, r)| *s += r);
+            }
+        }
+        let n = self.members.len() as f32;
+        q.iter_mut().flatten().for_each(|s| *s /= n);
+        Ok(q)
     }
 }
 
@@ -548,11 +589,24 @@ mod tests {
     #[test]
     fn each_row_of_a_batch_is_bit_for_bit_the_observation_alone() {
         let dev = Device::Cpu;
-        for (preset, seed) in [(Preset::Cpu, 5), (Preset::Smoke, 6), (Preset::Vector, 7)] {
+        // The last: an ensemble, whose mean is taken row by row.
+        let cases = [
+            (Preset::Cpu, 5, 1),
+            (Preset::Smoke, 6, 1),
+            (Preset::Vector, 7, 1),
+            (Preset::Smoke, 8, 3),
+        ];
+        for (preset, seed, members) in cases {
             let cfg = preset.net();
-            let (net, map) = QNetwork::init(&cfg, seed, &dev).unwrap();
-            let mut batch =
-                BatchNet::new(&cfg, VarBuilder::from_varmap(&map, DType::F32, &dev)).unwrap();
+            let inits: Vec<_> = (0..members)
+                .map(|k| QNetwork::init(&cfg, seed + 100 * k, &dev).unwrap())
+                .collect();
+            let vbs: Vec<_> = inits
+                .iter()
+                .map(|(_, map)| VarBuilder::from_varmap(map, DType::F32, &dev))
+                .collect();
+            let net = &inits[0].0;
+            let mut batch = BatchNet::ensemble(&cfg, &vbs).unwrap();
             assert_eq!(batch.uses_camera(), net.uses_camera());
             let obs = observations(40, net.uses_camera(), seed);
             let alone: Vec<Vec<u32>> = obs

@@ -46,7 +46,29 @@ pub struct Manifest {
     /// The learning settings that shape what it does (absent in early manifests).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub learning: Option<Learning>,
+    /// The training steps of the snapshots whose parameters this network is the mean of
+    /// (`ecodrive average`); absent for a network as trained.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub averaged: Option<Vec<u64>>,
+    /// The networks of an ensemble (`ecodrive ensemble`), which acts on the mean of their
+    /// Q-values; member i's tensors are its network's names under `member{i}.`. Absent:
+    /// one network.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ensemble: Option<Vec<EnsembleMember>>,
 }
+
+/// Where one network of an ensemble came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnsembleMember {
+    pub seed: u64,
+    pub steps: u64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub averaged: Option<Vec<u64>>,
+}
+
+/// The most networks an ensemble holds (each one is a forward pass per decision).
+pub const MAX_ENSEMBLE: usize = 16;
 
 /// How a network was trained, beyond its reward: its horizon and what it learned from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -95,6 +117,8 @@ impl Manifest {
             reward: RewardWeights::default(),
             decision_every: paper_decision_every(),
             learning: None,
+            averaged: None,
+            ensemble: None,
         }
     }
 
@@ -145,6 +169,14 @@ impl Manifest {
         }
         m.scaling()?;
         m.net.validate()?;
+        if let Some(members) = &m.ensemble
+            && !(2..=MAX_ENSEMBLE).contains(&members.len())
+        {
+            return Err(Error::Weights(format!(
+                "manifest: an ensemble of {} networks (2..={MAX_ENSEMBLE})",
+                members.len()
+            )));
+        }
         if !(1..=1000).contains(&m.decision_every) {
             return Err(Error::Weights(format!(
                 "manifest: decision_every = {} (1..=1000 physics steps)",
@@ -159,6 +191,8 @@ impl Manifest {
 #[derive(Debug, Clone)]
 pub struct Weights {
     pub manifest: Manifest,
+    /// The network in candle's composition (an ensemble's first member; inference goes
+    /// through `batch`).
     pub net: QNetwork,
     /// The same parameters for many observations at once (the evaluation's lockstep runs).
     pub batch: BatchNet,
@@ -183,9 +217,24 @@ impl Weights {
             }
         }
         let vb = VarBuilder::from_tensors(tensors, DType::F32, device);
-        let net = QNetwork::new(&manifest.net, vb.clone())
-            .map_err(|e| Error::Weights(format!("weights do not fit the manifest: {e}")))?;
-        let batch = BatchNet::new(&manifest.net, vb)?;
+        let members: Vec<VarBuilder> = match &manifest.ensemble {
+            None => vec![vb],
+            Some(m) => (0..m.len()).map(|i| vb.pp(format!("member{i}"))).collect(),
+        };
+        let mut net = None;
+        for (i, vb) in members.iter().enumerate() {
+            let member = QNetwork::new(&manifest.net, vb.clone()).map_err(|e| {
+                let which = if members.len() > 1 {
+                    format!(" (member {i})")
+                } else {
+                    String::new()
+                };
+                Error::Weights(format!("weights do not fit the manifest{which}: {e}"))
+            })?;
+            net.get_or_insert(member);
+        }
+        let net = net.expect("one member at least");
+        let batch = BatchNet::ensemble(&manifest.net, &members)?;
         Ok(Self {
             manifest,
             net,
@@ -197,16 +246,19 @@ impl Weights {
 /// The parameters as safetensors bytes (names sorted, so the same weights give the same
 /// bytes).
 pub fn to_safetensors(map: &VarMap) -> Result<Vec<u8>> {
+    tensors_to_safetensors(&named_tensors(map)?)
+}
+
+/// The parameters by name.
+pub fn named_tensors(map: &VarMap) -> Result<HashMap<String, Tensor>> {
     let data = map
         .data()
         .lock()
         .map_err(|_| Error::Weights("parameter map lock poisoned".into()))?;
-    let tensors: HashMap<String, Tensor> = data
+    Ok(data
         .iter()
         .map(|(k, v)| (k.clone(), v.as_tensor().clone()))
-        .collect();
-    drop(data);
-    tensors_to_safetensors(&tensors)
+        .collect())
 }
 
 /// Named tensors as safetensors bytes.
@@ -303,6 +355,47 @@ mod tests {
         assert!(Weights::from_bytes("{}", &bytes, &dev).is_err());
     }
 
+    /// An ensemble's manifest names at least two members, and every member's tensors must
+    /// be in the file under its prefix.
+    #[test]
+    fn an_ensemble_loads_from_prefixed_tensors_and_a_missing_member_is_named() {
+        let dev = Device::Cpu;
+        let (_, map) = QNetwork::init(&Preset::Smoke.net(), 1, &dev).unwrap();
+        let one = named_tensors(&map).unwrap();
+        let prefixed = |members: usize| -> Vec<u8> {
+            let all: HashMap<String, Tensor> = (0..members)
+                .flat_map(|i| {
+                    one.iter()
+                        .map(move |(k, t)| (format!("member{i}.{k}"), t.clone()))
+                })
+                .collect();
+            tensors_to_safetensors(&all).unwrap()
+        };
+        let member = |steps| EnsembleMember {
+            seed: 1,
+            steps,
+            averaged: None,
+        };
+        let m = Manifest {
+            ensemble: Some(vec![member(100), member(200), member(300)]),
+            ..Manifest::new("smoke", Preset::Smoke.net(), &scaling(), 300, 1, "x")
+        };
+        let json = m.to_json().unwrap();
+        let loaded = Weights::from_bytes(&json, &prefixed(3), &dev).unwrap();
+        assert_eq!(loaded.manifest, m);
+        let err = Weights::from_bytes(&json, &prefixed(2), &dev).unwrap_err();
+        assert!(err.to_string().contains("(member 2)"), "{err}");
+        let lone = Manifest {
+            ensemble: Some(vec![member(100)]),
+            ..m
+        };
+        let err = Manifest::from_json(&lone.to_json().unwrap()).unwrap_err();
+        assert!(
+            err.to_string().contains("an ensemble of 1 networks"),
+            "{err}"
+        );
+    }
+
     #[test]
     fn a_network_trained_for_another_world_is_refused_when_the_agent_is_built() {
         let (_, bytes, json) = travelling(Preset::Vector, 1);
@@ -387,13 +480,7 @@ mod tests {
             }
         }
         // A weight made infinite is refused with its name.
-        let mut t: HashMap<String, Tensor> = map
-            .data()
-            .lock()
-            .unwrap()
-            .iter()
-            .map(|(k, v)| (k.clone(), v.as_tensor().clone()))
-            .collect();
+        let mut t = named_tensors(&map).unwrap();
         let name = "value.head.bias".to_string();
         t.insert(name.clone(), Tensor::new(&[f32::INFINITY], &dev).unwrap());
         let err = Weights::from_bytes(&json, &tensors_to_safetensors(&t).unwrap(), &dev)

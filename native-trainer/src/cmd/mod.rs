@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod camera;
+pub mod combine;
 pub mod energy;
 pub mod eval;
 pub mod export;

@@ -1,0 +1,344 @@
+//! `ecodrive average` and `ecodrive ensemble`: one policy folder from several. `average`
+//! takes the mean of one run's snapshots' parameters (one network, as cheap to run as
+//! any); `ensemble` keeps every network and acts on the mean of their Q-values (networks
+//! of several runs, a forward pass each per decision).
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use candle_core::{Device, Tensor};
+use ecodrive_core::network::Manifest;
+use ecodrive_core::network::weights::{EnsembleMember, Learning, tensors_to_safetensors};
+
+use super::export::{MANIFEST, WEIGHTS};
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Policy folders (policy.safetensors + manifest.json) of one network shape, trained
+    /// for one reward; at least two.
+    #[arg(required = true, num_args = 2..)]
+    pub policies: Vec<PathBuf>,
+    /// Folder for the combined policy.safetensors and manifest.json.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+type Tensors = HashMap<String, Tensor>;
+
+#[derive(Clone)]
+struct Loaded {
+    dir: PathBuf,
+    manifest: Manifest,
+    tensors: Tensors,
+}
+
+pub fn run_average(args: Args) -> Result<()> {
+    run(args, average)
+}
+
+pub fn run_ensemble(args: Args) -> Result<()> {
+    run(args, ensemble)
+}
+
+type Combine = fn(&[Loaded]) -> Result<(Manifest, Tensors)>;
+
+fn run(args: Args, combine: Combine) -> Result<()> {
+    let loaded = load(&args.policies)?;
+    let (manifest, tensors) = combine(&loaded)?;
+    write(&args.out, &manifest, &tensors)?;
+    let what = match &manifest.averaged {
+        Some(steps) => format!("the mean of the snapshots at steps {steps:?}"),
+        None => format!("an ensemble of {} networks", loaded.len()),
+    };
+    eprintln!("{what} -> {}", args.out.display());
+    Ok(())
+}
+
+fn load(dirs: &[PathBuf]) -> Result<Vec<Loaded>> {
+    dirs.iter()
+        .map(|dir| {
+            let path = dir.join(MANIFEST);
+            let text = std::fs::read_to_string(&path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            let manifest =
+                Manifest::from_json(&text).with_context(|| format!("{}", path.display()))?;
+            let path = dir.join(WEIGHTS);
+            let tensors = candle_core::safetensors::load(&path, &Device::Cpu)
+                .with_context(|| format!("reading {}", path.display()))?;
+            Ok(Loaded {
+                dir: dir.clone(),
+                manifest,
+                tensors,
+            })
+        })
+        .collect()
+}
+
+fn write(out: &Path, manifest: &Manifest, tensors: &Tensors) -> Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    crate::io::write_atomic(&out.join(WEIGHTS), &tensors_to_safetensors(tensors)?)?;
+    crate::io::write_atomic(&out.join(MANIFEST), manifest.to_json()?.as_bytes())
+}
+
+/// The learning settings with the training trips' queue start left out (members trained
+/// with and without it act in the same task).
+fn task_learning(m: &Manifest) -> Option<Learning> {
+    m.learning.clone().map(|l| Learning {
+        queue_start: None,
+        ..l
+    })
+}
+
+/// Checks that every network is one shape, fed the same way and trained for the same
+/// task (reward, decision period, discount...): a mean over different tasks' networks
+/// means nothing. `same_run` also asks for the same training seed and settings.
+fn check_alike(loaded: &[Loaded], same_run: bool) -> Result<()> {
+    let first = &loaded[0];
+    let (m0, names0) = (&first.manifest, sorted_names(&first.tensors));
+    for l in loaded {
+        let m = &l.manifest;
+        if m.ensemble.is_some() {
+            bail!("{} is an ensemble already", l.dir.display());
+        }
+        let alike = m.preset == m0.preset
+            && m.net == m0.net
+            && m.obs_scales == m0.obs_scales
+            && m.obs_offsets == m0.obs_offsets
+            && m.reward == m0.reward
+            && m.decision_every == m0.decision_every
+            && task_learning(m) == task_learning(m0);
+        if !alike {
+            bail!(
+                "{} is not the same network as {}: preset, net, observation scaling, reward, \
+                 decision period and learning settings must all match",
+                l.dir.display(),
+                first.dir.display()
+            );
+        }
+        if same_run && (m.seed != m0.seed || m.learning != m0.learning) {
+            bail!(
+                "{} is not from the run of {} (another training seed or queue start): \
+                 average one run's snapshots, or make an ensemble",
+                l.dir.display(),
+                first.dir.display()
+            );
+        }
+        if sorted_names(&l.tensors) != names0 {
+            bail!(
+                "{} holds other tensors than {}",
+                l.dir.display(),
+                first.dir.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+fn sorted_names(t: &Tensors) -> Vec<&String> {
+    let mut names: Vec<&String> = t.keys().collect();
+    names.sort();
+    names
+}
+
+/// The mean parameters of one run's snapshots, under the latest one's manifest with the
+/// averaged steps recorded.
+fn average(loaded: &[Loaded]) -> Result<(Manifest, Tensors)> {
+    check_alike(loaded, true)?;
+    let n = loaded.len() as f64;
+    let mut mean = HashMap::with_capacity(loaded[0].tensors.len());
+    for (name, t) in &loaded[0].tensors {
+        let mut sum = t.clone();
+        for l in &loaded[1..] {
+            sum = sum
+                .add(&l.tensors[name])
+                .with_context(|| format!("{name} in {}", l.dir.display()))?;
+        }
+        mean.insert(name.clone(), (sum / n)?);
+    }
+    let latest = loaded
+        .iter()
+        .map(|l| &l.manifest)
+        .max_by_key(|m| m.steps)
+        .expect("at least one network");
+    let mut steps: Vec<u64> = loaded.iter().map(|l| l.manifest.steps).collect();
+    steps.sort_unstable();
+    let manifest = Manifest {
+        averaged: Some(steps),
+        ..latest.clone()
+    };
+    Ok((manifest, mean))
+}
+
+/// Every network under `member{i}.`, with a manifest naming the members (their queue
+/// start in training recorded where all agree, not known otherwise).
+fn ensemble(loaded: &[Loaded]) -> Result<(Manifest, Tensors)> {
+    if loaded.len() > ecodrive_core::network::weights::MAX_ENSEMBLE {
+        bail!(
+            "{} networks: an ensemble holds at most {}",
+            loaded.len(),
+            ecodrive_core::network::weights::MAX_ENSEMBLE
+        );
+    }
+    check_alike(loaded, false)?;
+    let mut tensors = HashMap::new();
+    for (i, l) in loaded.iter().enumerate() {
+        for (name, t) in &l.tensors {
+            tensors.insert(format!("member{i}.{name}"), t.clone());
+        }
+    }
+    let first = &loaded[0].manifest;
+    let queue_start = loaded
+        .iter()
+        .map(|l| l.manifest.learning.as_ref().and_then(|l| l.queue_start))
+        .reduce(|a, b| if a == b { a } else { None })
+        .flatten();
+    let manifest = Manifest {
+        steps: loaded.iter().map(|l| l.manifest.steps).max().unwrap_or(0),
+        learning: first
+            .learning
+            .clone()
+            .map(|l| Learning { queue_start, ..l }),
+        averaged: None,
+        ensemble: Some(
+            loaded
+                .iter()
+                .map(|l| EnsembleMember {
+                    seed: l.manifest.seed,
+                    steps: l.manifest.steps,
+                    averaged: l.manifest.averaged.clone(),
+                })
+                .collect(),
+        ),
+        ..first.clone()
+    };
+    Ok((manifest, tensors))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ecodrive_core::agent::obs::Obs;
+    use ecodrive_core::config::WorldConfig;
+    use ecodrive_core::ego::sensors::ObsScaling;
+    use ecodrive_core::network::weights::named_tensors;
+    use ecodrive_core::network::{Preset, QNetwork, Weights};
+
+    /// A seeded `preset` network as a snapshot of the run with training seed `run` at
+    /// `steps`.
+    fn snapshot(preset: Preset, seed: u64, run: u64, steps: u64) -> Loaded {
+        let (_, map) = QNetwork::init(&preset.net(), seed, &Device::Cpu).unwrap();
+        let tensors = named_tensors(&map).unwrap();
+        let scaling = ObsScaling::for_world(&WorldConfig::default());
+        Loaded {
+            dir: PathBuf::from(format!("s{seed}")),
+            manifest: Manifest::new(preset.name(), preset.net(), &scaling, steps, run, "x"),
+            tensors,
+        }
+    }
+
+    fn values(t: &Tensor) -> Vec<f32> {
+        t.flatten_all().unwrap().to_vec1().unwrap()
+    }
+
+    /// As the page and `eval --weights` load it.
+    fn travelled(manifest: &Manifest, tensors: &Tensors) -> Weights {
+        let bytes = tensors_to_safetensors(tensors).unwrap();
+        Weights::from_bytes(&manifest.to_json().unwrap(), &bytes, &Device::Cpu).unwrap()
+    }
+
+    fn obs() -> Obs {
+        Obs {
+            vectors: std::array::from_fn(|i| std::array::from_fn(|j| (i * 3 + j) as f32 * 0.1)),
+            image: None,
+        }
+    }
+
+    #[test]
+    fn the_mean_is_taken_parameter_by_parameter_under_the_latest_manifest() {
+        let loaded: Vec<Loaded> = [(7, 300), (8, 500), (9, 400)]
+            .into_iter()
+            .map(|(seed, steps)| snapshot(Preset::Smoke, seed, 1, steps))
+            .collect();
+        let (manifest, mean) = average(&loaded).unwrap();
+        assert_eq!(manifest.steps, 500);
+        assert_eq!(manifest.averaged, Some(vec![300, 400, 500]));
+        assert_eq!(mean.len(), loaded[0].tensors.len());
+        for (name, t) in &mean {
+            let parts: Vec<Vec<f32>> = loaded.iter().map(|l| values(&l.tensors[name])).collect();
+            for (i, got) in values(t).into_iter().enumerate() {
+                let want = (parts[0][i] + parts[1][i] + parts[2][i]) / 3.0;
+                assert!(
+                    (got - want).abs() <= 1e-6 * (1.0 + want.abs()),
+                    "{name}[{i}]"
+                );
+            }
+        }
+        let loaded = travelled(&manifest, &mean);
+        assert_eq!(loaded.manifest.averaged, Some(vec![300, 400, 500]));
+    }
+
+    #[test]
+    fn an_ensemble_acts_on_its_members_mean_q_values() {
+        let mut loaded: Vec<Loaded> = [(3, 1, 500), (4, 2, 450)]
+            .into_iter()
+            .map(|(seed, run, steps)| snapshot(Preset::Vector, seed, run, steps))
+            .collect();
+        loaded[1].manifest.averaged = Some(vec![400, 450]);
+        let (manifest, tensors) = ensemble(&loaded).unwrap();
+        let members = manifest.ensemble.clone().unwrap();
+        assert_eq!(
+            members
+                .iter()
+                .map(|m| (m.seed, m.steps))
+                .collect::<Vec<_>>(),
+            [(1, 500), (2, 450)]
+        );
+        assert_eq!(members[1].averaged, Some(vec![400, 450]));
+        assert_eq!(manifest.steps, 500);
+        let o = obs();
+        let q_of = |w: Weights| w.batch.clone().q_values(&[&o]).unwrap()[0];
+        let each: Vec<_> = loaded
+            .iter()
+            .map(|l| q_of(travelled(&l.manifest, &l.tensors)))
+            .collect();
+        let q = q_of(travelled(&manifest, &tensors));
+        for k in 0..q.len() {
+            let want = (each[0][k] + each[1][k]) / 2.0;
+            assert!((q[k] - want).abs() <= 1e-6 * (1.0 + want.abs()), "Q[{k}]");
+        }
+        assert_ne!(
+            each[0], each[1],
+            "the members differ, so the mean is a test"
+        );
+        // An ensemble does not nest, and averaging wants one run's snapshots.
+        let nested = Loaded {
+            dir: PathBuf::from("e"),
+            manifest,
+            tensors,
+        };
+        let err = ensemble(&[nested, snapshot(Preset::Vector, 5, 1, 500)]).unwrap_err();
+        assert!(err.to_string().contains("an ensemble already"), "{err}");
+        let err = average(&loaded).unwrap_err();
+        assert!(err.to_string().contains("not from the run of s3"), "{err}");
+    }
+
+    #[test]
+    fn networks_of_other_shapes_or_rewards_are_refused() {
+        let a = || snapshot(Preset::Smoke, 1, 1, 100);
+        let mut other_reward = snapshot(Preset::Smoke, 2, 1, 200);
+        other_reward.manifest.reward.energy += 0.1;
+        for other in [other_reward, snapshot(Preset::Vector, 2, 1, 200)] {
+            for combine in [average, ensemble] {
+                let err = combine(&[a(), other.clone()]).unwrap_err();
+                let msg = err.to_string();
+                assert!(msg.contains("s2 is not the same network as s1"), "{msg}");
+            }
+        }
+        let mut missing = snapshot(Preset::Smoke, 2, 1, 200);
+        let name = missing.tensors.keys().next().unwrap().clone();
+        missing.tensors.remove(&name);
+        let err = average(&[a(), missing]).unwrap_err();
+        assert!(err.to_string().contains("other tensors"), "{err}");
+    }
+}
