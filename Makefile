@@ -20,9 +20,10 @@ EXPERIMENT_OUT ?= runs/experiment
 # config.json.
 EXPERIMENT_RECIPE ?= recipes/shipped.json
 EXPERIMENT_SEED ?= 1
-# The policy is the run's snapshot with the least energy + EXPERIMENT_PRICE (J/s: the
-# recipe's own time price) x travel time on validation seeds of its own, never the
-# evaluation's: a run's last snapshot is not always its best (docs/training.md).
+# The policy is the run's snapshot (or the mean of its last five) with the least energy +
+# EXPERIMENT_PRICE (J/s: the recipe's own time price) x travel time on validation seeds
+# of its own, never the evaluation's: a run's last snapshot is not always its best
+# (docs/training.md).
 EXPERIMENT_PRICE ?= 8000
 EXPERIMENT_VALIDATION ?= 1000..1019
 
@@ -83,8 +84,11 @@ experiment:
 	else
 	  ./target/release/ecodrive train --recipe $(EXPERIMENT_RECIPE) --seed $(EXPERIMENT_SEED) --out $(EXPERIMENT_OUT)/train
 	fi
-	# Select among the snapshots on the validation seeds: the pick goes to select/selected/.
-	./target/release/ecodrive front --snapshots $(EXPERIMENT_OUT)/train --select $(EXPERIMENT_PRICE) --seeds $(EXPERIMENT_VALIDATION) --graph-prices none --oracle-prices none --out $(EXPERIMENT_OUT)/select
+	# The mean of the last five snapshots' parameters is one more candidate (no swing of
+	# the run's own). Select among them on the validation seeds: the pick goes to
+	# select/selected/.
+	./target/release/ecodrive average --snapshots $(EXPERIMENT_OUT)/train --last 5 --out $(EXPERIMENT_OUT)/average
+	./target/release/ecodrive front --snapshots $(EXPERIMENT_OUT)/train --hrl mean:$(EXPERIMENT_OUT)/average --select $(EXPERIMENT_PRICE) --seeds $(EXPERIMENT_VALIDATION) --graph-prices none --oracle-prices none --out $(EXPERIMENT_OUT)/select
 	rm -rf $(EXPERIMENT_OUT)/policy
 	cp -r $(EXPERIMENT_OUT)/select/selected $(EXPERIMENT_OUT)/policy
 	./target/release/ecodrive eval --policies idm,graph,hrl --weights $(EXPERIMENT_OUT)/policy --scenarios all --seeds 1..10 --out $(EXPERIMENT_OUT)

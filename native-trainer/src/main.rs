@@ -39,7 +39,7 @@ enum Command {
     /// Write a run's trained network as policy.safetensors + manifest.json.
     Export(cmd::export::Args),
     /// One network whose parameters are the mean of several snapshots' of one run.
-    Average(cmd::combine::Args),
+    Average(cmd::combine::AverageArgs),
     /// An ensemble of trained networks (of several runs) acting on their mean Q-values.
     Ensemble(cmd::combine::Args),
     /// A trained network driving one run greedily: per decision its Q-values, the reward's

@@ -16,12 +16,56 @@ use super::export::{MANIFEST, WEIGHTS};
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Policy folders (policy.safetensors + manifest.json) of one network shape, trained
-    /// for one reward; at least two.
+    /// for one task; at least two.
     #[arg(required = true, num_args = 2..)]
     pub policies: Vec<PathBuf>,
-    /// Folder for the combined policy.safetensors and manifest.json.
+    /// Folder for the ensemble's policy.safetensors and manifest.json.
     #[arg(long)]
     pub out: PathBuf,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct AverageArgs {
+    /// Snapshot folders (`RUN/snapshots/STEP/`) of one training run.
+    #[arg(conflicts_with = "snapshots")]
+    pub policies: Vec<PathBuf>,
+    /// A training run folder: average its last `--last` snapshots instead.
+    #[arg(long, value_name = "RUN")]
+    pub snapshots: Option<PathBuf>,
+    /// How many of the run's last snapshots `--snapshots` averages.
+    #[arg(long, default_value_t = 5, requires = "snapshots")]
+    pub last: usize,
+    /// Folder for the averaged policy.safetensors and manifest.json.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+impl AverageArgs {
+    /// The folders to average: as given, or the run's last snapshots in step order.
+    fn folders(&self) -> Result<Vec<PathBuf>> {
+        let folders = match &self.snapshots {
+            None => self.policies.clone(),
+            Some(run) => {
+                let all = super::front::snapshot_folders(std::slice::from_ref(run))?;
+                if self.last < 2 || self.last > all.len() {
+                    bail!(
+                        "--last {}: {} has {} snapshots; average 2 to all of them",
+                        self.last,
+                        run.display(),
+                        all.len()
+                    );
+                }
+                all[all.len() - self.last..]
+                    .iter()
+                    .map(|f| f.path.clone())
+                    .collect()
+            }
+        };
+        if folders.len() < 2 {
+            bail!("average wants two snapshot folders or more, or --snapshots RUN");
+        }
+        Ok(folders)
+    }
 }
 
 type Tensors = HashMap<String, Tensor>;
@@ -33,25 +77,25 @@ struct Loaded {
     tensors: Tensors,
 }
 
-pub fn run_average(args: Args) -> Result<()> {
-    run(args, average)
+pub fn run_average(args: AverageArgs) -> Result<()> {
+    run(&args.folders()?, &args.out, average)
 }
 
 pub fn run_ensemble(args: Args) -> Result<()> {
-    run(args, ensemble)
+    run(&args.policies, &args.out, ensemble)
 }
 
 type Combine = fn(&[Loaded]) -> Result<(Manifest, Tensors)>;
 
-fn run(args: Args, combine: Combine) -> Result<()> {
-    let loaded = load(&args.policies)?;
+fn run(folders: &[PathBuf], out: &Path, combine: Combine) -> Result<()> {
+    let loaded = load(folders)?;
     let (manifest, tensors) = combine(&loaded)?;
-    write(&args.out, &manifest, &tensors)?;
+    write(out, &manifest, &tensors)?;
     let what = match &manifest.averaged {
         Some(steps) => format!("the mean of the snapshots at steps {steps:?}"),
         None => format!("an ensemble of {} networks", loaded.len()),
     };
-    eprintln!("{what} -> {}", args.out.display());
+    eprintln!("{what} -> {}", out.display());
     Ok(())
 }
 

@@ -20,6 +20,7 @@ use ecodrive_core::{Policy, Scenario, WorldConfig};
 use rayon::prelude::*;
 
 pub use args::{HrlFolder, Prices};
+pub use select::snapshot_folders;
 pub use table::{Family, Measure, Point};
 
 use crate::cmd::eval::{ScenarioList, Seeds, progress_bar};
