@@ -8,8 +8,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use candle_core::{Device, Tensor};
-use ecodrive_core::network::Manifest;
 use ecodrive_core::network::weights::{EnsembleMember, Learning, tensors_to_safetensors};
+use ecodrive_core::network::{Manifest, Weights};
 
 use super::export::{MANIFEST, WEIGHTS};
 
@@ -105,14 +105,18 @@ fn load(dirs: &[PathBuf]) -> Result<Vec<Loaded>> {
             let path = dir.join(MANIFEST);
             let text = std::fs::read_to_string(&path)
                 .with_context(|| format!("reading {}", path.display()))?;
-            let manifest =
-                Manifest::from_json(&text).with_context(|| format!("{}", path.display()))?;
             let path = dir.join(WEIGHTS);
-            let tensors = candle_core::safetensors::load(&path, &Device::Cpu)
+            let bytes =
+                std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?;
+            // Loaded as `eval` loads it: the manifest fits this build, the weights fit the
+            // manifest and are finite.
+            let weights = Weights::from_bytes(&text, &bytes, &Device::Cpu)
+                .with_context(|| format!("loading {}", path.display()))?;
+            let tensors = candle_core::safetensors::load_buffer(&bytes, &Device::Cpu)
                 .with_context(|| format!("reading {}", path.display()))?;
             Ok(Loaded {
                 dir: dir.clone(),
-                manifest,
+                manifest: weights.manifest,
                 tensors,
             })
         })
@@ -144,6 +148,12 @@ fn check_alike(loaded: &[Loaded], same_run: bool) -> Result<()> {
         let m = &l.manifest;
         if m.ensemble.is_some() {
             bail!("{} is an ensemble already", l.dir.display());
+        }
+        if same_run && m.averaged.is_some() {
+            bail!(
+                "{} is an average already: average the snapshots",
+                l.dir.display()
+            );
         }
         let alike = m.preset == m0.preset
             && m.net == m0.net
@@ -266,7 +276,7 @@ mod tests {
     use ecodrive_core::config::WorldConfig;
     use ecodrive_core::ego::sensors::ObsScaling;
     use ecodrive_core::network::weights::named_tensors;
-    use ecodrive_core::network::{Preset, QNetwork, Weights};
+    use ecodrive_core::network::{Preset, QNetwork};
 
     /// A seeded `preset` network as a snapshot of the run with training seed `run` at
     /// `steps`.
@@ -363,8 +373,17 @@ mod tests {
         };
         let err = ensemble(&[nested, snapshot(Preset::Vector, 5, 1, 500)]).unwrap_err();
         assert!(err.to_string().contains("an ensemble already"), "{err}");
-        let err = average(&loaded).unwrap_err();
+        let mut other_run = loaded.clone();
+        other_run[1].manifest.averaged = None;
+        let err = average(&other_run).unwrap_err();
         assert!(err.to_string().contains("not from the run of s3"), "{err}");
+        let mut same_run = loaded.clone();
+        same_run[1].manifest.seed = 1;
+        let err = average(&same_run).unwrap_err();
+        assert!(
+            err.to_string().contains("s4 is an average already"),
+            "{err}"
+        );
     }
 
     #[test]
