@@ -511,11 +511,8 @@ mod tests {
                 (recipe.demo, recipe.demo_driver.name()),
                 (l.demo, &*l.demo_driver)
             );
-            // Its training trips' queue start, where the manifest says.
-            assert_eq!(
-                recipe.queue_start,
-                l.queue_start.unwrap_or(recipe.queue_start)
-            );
+            // Its training trips' queue start: the shipped manifest records it.
+            assert_eq!(l.queue_start, Some(recipe.queue_start));
         }
     }
 }
