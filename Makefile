@@ -9,21 +9,23 @@ export PATH := $(PATH):$(or $(CARGO_HOME),$(HOME)/.cargo)/bin
 # Each target installs (idempotently) only the tools it needs: see scripts/deps.sh.
 DEPS := scripts/deps.sh
 EXPERIMENT_OUT ?= runs/experiment
-# The shipped policy's recipe (a whole training config: the `cpu` preset, 500,000
-# decisions of 0.24 s, energy 0.8 with the exit debt charged as it accrues, time priced at
-# 8 kJ/s, gamma 0.997, 5-step returns, a quarter of the trips GBTPA's demonstrations,
-# training trips without queue start; on an AVX2 CPU its seed-1 run's last snapshot is the
-# shipped network bit for bit;
-# docs/training.md says why); `make experiment EXPERIMENT_RECIPE=recipes/vector-demo.json
-# EXPERIMENT_PRICE=6000` trains its `vector` version at 6 kJ/s, recipes/camera-hold-500k.json,
-# camera-hold-200k.json and camera-45k.json the policies shipped before, or any run's own
-# config.json.
+# The shipped policy's recipe: an ensemble of eight runs of the `vector` recipe
+# (recipes/vector-demo.json: 500,000 decisions of 0.24 s, time priced at 6 kJ/s, gamma
+# 0.997, 5-step returns, a quarter of the trips GBTPA's demonstrations), training seeds
+# 4-6 with and without queue start in training and 4-5 with epsilon falling over the whole
+# run, each the mean of its last five snapshots; `ecodrive ensemble --recipe` trains them
+# (two at a time on two cores, about 45 minutes), averages and ensembles them
+# (docs/training.md says why). A run recipe trains one run and selects its snapshot:
+# `make experiment EXPERIMENT_RECIPE=recipes/camera-demo.json` the camera policy shipped
+# until the nineteenth session (seed 1; on an AVX2 CPU its last snapshot is that network
+# bit for bit), recipes/camera-hold-500k.json, camera-hold-200k.json and camera-45k.json
+# the ones before, or any run's own config.json.
 EXPERIMENT_RECIPE ?= recipes/shipped.json
+# For a run recipe: its training seed, and the snapshot (or the mean of its last five)
+# chosen with the least energy + EXPERIMENT_PRICE (J/s: the recipe's own time price) x
+# travel time on validation seeds of its own, never the evaluation's: a run's last
+# snapshot is not always its best (docs/training.md).
 EXPERIMENT_SEED ?= 1
-# The policy is the run's snapshot (or the mean of its last five) with the least energy +
-# EXPERIMENT_PRICE (J/s: the recipe's own time price) x travel time on validation seeds
-# of its own, never the evaluation's: a run's last snapshot is not always its best
-# (docs/training.md).
 EXPERIMENT_PRICE ?= 8000
 EXPERIMENT_VALIDATION ?= 1000..1019
 
@@ -78,19 +80,25 @@ demo: pkg
 ## The paper's experiment (see README). It needs nothing but cargo: no install step.
 experiment:
 	$(CARGO) build --release -p ecodrive-trainer
-	# Train the recipe (continues an interrupted run), keeping a snapshot per checkpoint.
-	if [[ -f $(EXPERIMENT_OUT)/train/checkpoint.bin ]]; then
-	  ./target/release/ecodrive train --out $(EXPERIMENT_OUT)/train --resume
+	if grep -q '"members"' $(EXPERIMENT_RECIPE); then
+	  # An ensemble recipe: train its runs (each continues where it stopped), average each
+	  # run's last snapshots, ensemble the averages into policy/.
+	  ./target/release/ecodrive ensemble --recipe $(EXPERIMENT_RECIPE) --out $(EXPERIMENT_OUT)
 	else
-	  ./target/release/ecodrive train --recipe $(EXPERIMENT_RECIPE) --seed $(EXPERIMENT_SEED) --out $(EXPERIMENT_OUT)/train
+	  # A run recipe: train it (continuing an interrupted run), keeping a snapshot per
+	  # checkpoint; the mean of the last five snapshots' parameters is one more candidate
+	  # (no swing of the run's own). Select among them on the validation seeds: the pick
+	  # goes to select/selected/, then policy/.
+	  if [[ -f $(EXPERIMENT_OUT)/train/checkpoint.bin ]]; then
+	    ./target/release/ecodrive train --out $(EXPERIMENT_OUT)/train --resume
+	  else
+	    ./target/release/ecodrive train --recipe $(EXPERIMENT_RECIPE) --seed $(EXPERIMENT_SEED) --out $(EXPERIMENT_OUT)/train
+	  fi
+	  ./target/release/ecodrive average --snapshots $(EXPERIMENT_OUT)/train --last 5 --out $(EXPERIMENT_OUT)/average
+	  ./target/release/ecodrive front --snapshots $(EXPERIMENT_OUT)/train --hrl mean:$(EXPERIMENT_OUT)/average --select $(EXPERIMENT_PRICE) --seeds $(EXPERIMENT_VALIDATION) --graph-prices none --oracle-prices none --out $(EXPERIMENT_OUT)/select
+	  rm -rf $(EXPERIMENT_OUT)/policy
+	  cp -r $(EXPERIMENT_OUT)/select/selected $(EXPERIMENT_OUT)/policy
 	fi
-	# The mean of the last five snapshots' parameters is one more candidate (no swing of
-	# the run's own). Select among them on the validation seeds: the pick goes to
-	# select/selected/.
-	./target/release/ecodrive average --snapshots $(EXPERIMENT_OUT)/train --last 5 --out $(EXPERIMENT_OUT)/average
-	./target/release/ecodrive front --snapshots $(EXPERIMENT_OUT)/train --hrl mean:$(EXPERIMENT_OUT)/average --select $(EXPERIMENT_PRICE) --seeds $(EXPERIMENT_VALIDATION) --graph-prices none --oracle-prices none --out $(EXPERIMENT_OUT)/select
-	rm -rf $(EXPERIMENT_OUT)/policy
-	cp -r $(EXPERIMENT_OUT)/select/selected $(EXPERIMENT_OUT)/policy
 	./target/release/ecodrive eval --policies idm,graph,hrl --weights $(EXPERIMENT_OUT)/policy --scenarios all --seeds 1..10 --out $(EXPERIMENT_OUT)
 
 ## Benchmarks (figures in docs/).

@@ -166,3 +166,77 @@ fn averages_and_ensembles_are_policies_the_evaluation_runs() {
         std::fs::remove_dir_all(dir).ok();
     }
 }
+
+/// `ensemble --recipe` trains the recipe's runs, averages each and ensembles the averages;
+/// its bits do not depend on how many runs train at once, and a second call reuses the
+/// finished runs.
+#[test]
+fn an_ensemble_recipe_trains_its_runs_and_ensembles_their_averages() {
+    // The member runs' recipe: a 300-decision smoke run's own config.json.
+    let base = train("3");
+    let dir = temp("recipe");
+    std::fs::create_dir_all(&dir).unwrap();
+    let recipe = dir.join("ens.json");
+    let write = |seed: u64| {
+        let config = base.join("config.json");
+        let text = serde_json::json!({
+            "members": [
+                {"recipe": config, "seed": seed},
+                {"recipe": config, "seed": 2, "set": ["queue_start=false"]},
+            ],
+            "average_last": 2,
+        });
+        std::fs::write(&recipe, text.to_string()).unwrap();
+    };
+    write(1);
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let (two, one) = (temp("jobs2"), temp("jobs1"));
+    let build = |out: &Path, jobs: &str| {
+        let args = ["--recipe", &s(&recipe), "--jobs", jobs, "--out", &s(out)];
+        ecodrive("ensemble", &args)
+    };
+    assert_ok(&build(&two, "2"));
+    let m = manifest(&two.join("policy"));
+    assert_eq!(
+        m["ensemble"],
+        serde_json::json!([
+            {"seed": 1, "steps": 300, "averaged": [200, 300], "queue_start": true},
+            {"seed": 2, "steps": 300, "averaged": [200, 300], "queue_start": false},
+        ])
+    );
+    let weights = |dir: &Path| std::fs::read(dir.join("policy.safetensors")).unwrap();
+    // Each member is the mean of its own run's last two snapshots.
+    let member = two.join("member2");
+    let again = temp("again");
+    let snaps = member.join("train").join("snapshots");
+    let pair = [s(&snaps.join("200")), s(&snaps.join("300"))];
+    assert_ok(&ecodrive(
+        "average",
+        &[&pair[0], &pair[1], "--out", &s(&again)],
+    ));
+    assert_eq!(weights(&again), weights(&member.join("average")));
+    // One run at a time gives the same bits; a second call trains nothing again.
+    assert_ok(&build(&one, "1"));
+    assert_eq!(weights(&one.join("policy")), weights(&two.join("policy")));
+    let rerun = build(&two, "2");
+    assert_ok(&rerun);
+    assert!(String::from_utf8_lossy(&rerun.stderr).contains("trained already"));
+
+    // A folder holding another recipe's run is not continued; a run command does not
+    // take an ensemble recipe.
+    write(7);
+    let member1 = two.join("member1").join("train").join("checkpoint.bin");
+    refused(
+        "ensemble",
+        &["--recipe", &s(&recipe), "--out", &s(&two)],
+        &format!("{} is another run", member1.display()),
+    );
+    refused(
+        "train",
+        &["--recipe", &s(&recipe), "--out", &s(&temp("none"))],
+        "is an ensemble recipe",
+    );
+    for d in [base, dir, two, one, again] {
+        std::fs::remove_dir_all(d).ok();
+    }
+}

@@ -65,6 +65,9 @@ pub struct EnsembleMember {
     pub steps: u64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub averaged: Option<Vec<u64>>,
+    /// Whether its training trips ran queue start (members may differ; None: not known).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub queue_start: Option<bool>,
 }
 
 /// The most networks an ensemble holds (each one is a forward pass per decision).
@@ -375,6 +378,7 @@ mod tests {
             seed: 1,
             steps,
             averaged: None,
+            queue_start: (steps == 200).then_some(false),
         };
         let m = Manifest {
             ensemble: Some(vec![member(100), member(200), member(300)]),

@@ -5,21 +5,37 @@
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use anyhow::{Context, Result, bail};
 use candle_core::{Device, Tensor};
 use ecodrive_core::network::weights::{EnsembleMember, Learning, tensors_to_safetensors};
 use ecodrive_core::network::{Manifest, Weights};
+use indicatif::MultiProgress;
 
 use super::export::{MANIFEST, WEIGHTS};
+use super::train as train_cmd;
+use crate::train::recipe::{EnsembleRecipe, Member};
+use crate::train::{Trainer, checkpoint};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Policy folders (policy.safetensors + manifest.json) of one network shape, trained
     /// for one task; at least two.
-    #[arg(required = true, num_args = 2..)]
+    #[arg(required_unless_present = "recipe", num_args = 2..)]
     pub policies: Vec<PathBuf>,
-    /// Folder for the ensemble's policy.safetensors and manifest.json.
+    /// An ensemble recipe (`recipes/shipped.json`) instead: train its member runs in
+    /// OUT/member{i}/train (continuing any that stopped, skipping finished ones), average
+    /// each run's last snapshots into OUT/member{i}/average, and ensemble the averages
+    /// into OUT/policy.
+    #[arg(long, value_name = "ENSEMBLE.json", conflicts_with = "policies")]
+    pub recipe: Option<PathBuf>,
+    /// Member runs trained at once, each on one thread (so their bits do not depend on
+    /// this number or the machine's cores); the cores by default.
+    #[arg(long, requires = "recipe")]
+    pub jobs: Option<usize>,
+    /// Folder for the ensemble's policy.safetensors and manifest.json, or with `--recipe`
+    /// for the member runs and the policy.
     #[arg(long)]
     pub out: PathBuf,
 }
@@ -82,7 +98,101 @@ pub fn run_average(args: AverageArgs) -> Result<()> {
 }
 
 pub fn run_ensemble(args: Args) -> Result<()> {
-    run(&args.policies, &args.out, ensemble)
+    match &args.recipe {
+        None => run(&args.policies, &args.out, ensemble),
+        Some(recipe) => run_recipe(recipe, args.jobs, &args.out),
+    }
+}
+
+/// Trains, averages and ensembles an ensemble recipe's members under `out`.
+fn run_recipe(path: &Path, jobs: Option<usize>, out: &Path) -> Result<()> {
+    let (recipe, members) = EnsembleRecipe::read(path)?;
+    let jobs = jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .clamp(1, members.len());
+    let runs: Vec<PathBuf> = (1..=members.len())
+        .map(|i| out.join(format!("member{i}")))
+        .collect();
+    let stop = train_cmd::stop_on_ctrl_c()?;
+    let bars = MultiProgress::new();
+    let next = AtomicUsize::new(0);
+    let failures: Vec<anyhow::Error> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..jobs)
+            .map(|_| {
+                scope.spawn(|| -> Result<()> {
+                    // One thread per run: the learner's shards follow the thread count.
+                    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+                    loop {
+                        let i = next.fetch_add(1, Ordering::SeqCst);
+                        if i >= members.len() || stop.load(Ordering::SeqCst) {
+                            return Ok(());
+                        }
+                        let label = format!("member{} ", i + 1);
+                        let progress = train_cmd::Progress::new(&label)?;
+                        bars.add(progress.bar.clone());
+                        let run = runs[i].join("train");
+                        pool.install(|| train_member(&members[i], &run, &stop, &progress))
+                            .with_context(|| format!("{label}({})", runs[i].display()))?;
+                    }
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .filter_map(|w| w.join().expect("a member's training thread panicked").err())
+            .collect()
+    });
+    if let Some(e) = failures.into_iter().next() {
+        return Err(e);
+    }
+    if stop.load(Ordering::SeqCst) {
+        bail!("interrupted: every run saved its checkpoint; the same command continues them");
+    }
+    let mut averages = Vec::with_capacity(runs.len());
+    for (run, member) in runs.iter().zip(&members) {
+        let folders: Vec<PathBuf> = member
+            .averaged_steps(recipe.average_last)
+            .iter()
+            .map(|step| {
+                run.join("train")
+                    .join(train_cmd::SNAPSHOTS)
+                    .join(step.to_string())
+            })
+            .collect();
+        let average = run.join("average");
+        self::run(&folders, &average, self::average)?;
+        averages.push(average);
+    }
+    self::run(&averages, &out.join("policy"), ensemble)
+}
+
+/// One member run to its end: a fresh run, or its checkpoint continued (refused when the
+/// checkpoint is another recipe's run); a finished run is left as it is.
+fn train_member(
+    member: &Member,
+    run: &Path,
+    stop: &AtomicBool,
+    progress: &train_cmd::Progress,
+) -> Result<()> {
+    let ckpt = run.join(train_cmd::CHECKPOINT);
+    let mut trainer = if ckpt.exists() {
+        let t = checkpoint::load(&ckpt, &Device::Cpu)?;
+        if t.cfg != member.cfg || t.seed != member.seed {
+            bail!(
+                "{} is another run (other settings or seed) than the recipe's: move it away",
+                ckpt.display()
+            );
+        }
+        if t.done() {
+            progress.bar.finish_and_clear();
+            eprintln!("{} trained already", run.display());
+            return Ok(());
+        }
+        t
+    } else {
+        Trainer::new(member.cfg.clone(), member.seed, &Device::Cpu)?
+    };
+    train_cmd::run_to_end(&mut trainer, run, stop, progress)
 }
 
 type Combine = fn(&[Loaded]) -> Result<(Manifest, Tensors)>;
@@ -261,6 +371,7 @@ fn ensemble(loaded: &[Loaded]) -> Result<(Manifest, Tensors)> {
                     seed: l.manifest.seed,
                     steps: l.manifest.steps,
                     averaged: l.manifest.averaged.clone(),
+                    queue_start: l.manifest.learning.as_ref().and_then(|l| l.queue_start),
                 })
                 .collect(),
         ),

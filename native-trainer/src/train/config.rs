@@ -132,6 +132,13 @@ impl TrainConfig {
     pub fn read(path: &std::path::Path) -> Result<Self> {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("reading the training config {}", path.display()))?;
+        if super::recipe::is_ensemble(path) {
+            bail!(
+                "{} is an ensemble recipe (several runs): build it with `ecodrive ensemble \
+                 --recipe`",
+                path.display()
+            );
+        }
         let cfg: TrainConfig = serde_json::from_str(&text)
             .with_context(|| format!("the training config {}", path.display()))?;
         cfg.validate()
@@ -463,56 +470,77 @@ mod tests {
         std::fs::remove_dir_all(&dir).ok();
     }
 
-    /// The shipped recipes (`make experiment` trains one) stay readable as the config
-    /// grows.
+    /// What a manifest says a network was trained with is the recipe's config.
+    fn assert_trained_with(cfg: &TrainConfig, m: &ecodrive_core::network::Manifest) {
+        assert_eq!(cfg.preset.name(), m.preset);
+        assert_eq!(cfg.net, m.net);
+        assert_eq!(cfg.reward, m.reward);
+        assert_eq!(cfg.decision_every as u64, m.decision_every);
+        let l = m
+            .learning
+            .as_ref()
+            .expect("the manifest says how it learned");
+        assert_eq!(
+            (cfg.learn.gamma, cfg.n_step, cfg.learn.imitation),
+            (l.gamma, l.n_step, l.imitation)
+        );
+        assert_eq!(
+            (cfg.demo, cfg.demo_driver.name()),
+            (l.demo, &*l.demo_driver)
+        );
+    }
+
+    fn manifest(path: &std::path::Path) -> ecodrive_core::network::Manifest {
+        let text = std::fs::read_to_string(path).unwrap();
+        ecodrive_core::network::Manifest::from_json(&text).unwrap()
+    }
+
+    /// The recipes stay readable as the config grows, and the shipped policy and the one
+    /// it replaced are what their recipes train.
     #[test]
-    fn the_recipes_in_the_repository_are_valid() {
+    fn the_recipes_in_the_repository_are_valid_and_made_the_policies_kept() {
+        use super::super::recipe::{EnsembleRecipe, is_ensemble};
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../recipes");
         let mut n = 0;
         for entry in std::fs::read_dir(&dir).unwrap() {
             let path = entry.unwrap().path();
             if path.extension().is_some_and(|e| e == "json") {
-                TrainConfig::read(&path).unwrap();
+                if is_ensemble(&path) {
+                    EnsembleRecipe::read(&path).unwrap();
+                } else {
+                    TrainConfig::read(&path).unwrap();
+                }
                 n += 1;
             }
         }
         assert!(n > 0, "no recipe in {}", dir.display());
-        // `make experiment`'s recipe is the shipped policy's: what www/policy's manifest
-        // says it was trained with.
-        let recipe = TrainConfig::read(&dir.join("shipped.json")).unwrap();
-        let manifest = std::fs::read_to_string(dir.join("../www/policy/manifest.json")).unwrap();
-        let shipped = ecodrive_core::network::Manifest::from_json(&manifest).unwrap();
-        assert_eq!(recipe.preset.name(), shipped.preset);
-        assert_eq!(recipe.net, shipped.net);
-        assert_eq!(recipe.reward, shipped.reward);
-        assert_eq!(recipe.decision_every as u64, shipped.decision_every);
-        // `make experiment` ships the snapshot it selects: one of the run's checkpoints,
-        // trained with the Makefile's seed.
-        assert!(
-            shipped.steps <= recipe.steps
-                && (shipped.steps == recipe.steps
-                    || shipped.steps.is_multiple_of(recipe.checkpoint_every)),
-            "{} decisions is not a checkpoint of the recipe's run",
-            shipped.steps
-        );
+
+        // `make experiment`'s recipe is the shipped ensemble's: every member, in order, is
+        // the run the manifest lists, averaged over the snapshots it lists.
         let makefile = std::fs::read_to_string(dir.join("../Makefile")).unwrap();
-        let seed = makefile
-            .lines()
-            .find_map(|l| l.strip_prefix("EXPERIMENT_SEED ?= "))
-            .expect("the Makefile sets EXPERIMENT_SEED");
-        assert_eq!(seed.trim().parse::<u64>().unwrap(), shipped.seed);
-        // How it learned, where the manifest says (it does since the twelfth session).
-        if let Some(l) = shipped.learning {
-            assert_eq!(
-                (recipe.learn.gamma, recipe.n_step, recipe.learn.imitation),
-                (l.gamma, l.n_step, l.imitation)
-            );
-            assert_eq!(
-                (recipe.demo, recipe.demo_driver.name()),
-                (l.demo, &*l.demo_driver)
-            );
-            // Its training trips' queue start: the shipped manifest records it.
-            assert_eq!(l.queue_start, Some(recipe.queue_start));
+        assert!(makefile.contains("EXPERIMENT_RECIPE ?= recipes/shipped.json\n"));
+        let (recipe, members) = EnsembleRecipe::read(&dir.join("shipped.json")).unwrap();
+        let shipped = manifest(&dir.join("../www/policy/manifest.json"));
+        let listed = shipped
+            .ensemble
+            .as_ref()
+            .expect("the shipped policy is an ensemble");
+        assert_eq!(listed.len(), members.len());
+        for (m, l) in members.iter().zip(listed) {
+            assert_trained_with(&m.cfg, &shipped);
+            assert_eq!((l.seed, l.steps), (m.seed, m.cfg.steps));
+            let averaged = m.averaged_steps(recipe.average_last);
+            assert_eq!(l.averaged.as_deref(), Some(&averaged[..]));
+            assert_eq!(l.queue_start, Some(m.cfg.queue_start));
         }
+
+        // The camera policy shipped until the nineteenth session, kept with its run's
+        // files: its recipe's run with training seed 1, its last snapshot.
+        let camera = TrainConfig::read(&dir.join("camera-demo.json")).unwrap();
+        let kept = manifest(&dir.join("../docs/training/camera-demo-500k/manifest.json"));
+        assert_trained_with(&camera, &kept);
+        assert_eq!((kept.seed, kept.steps), (1, camera.steps));
+        let l = kept.learning.unwrap();
+        assert_eq!(l.queue_start, Some(camera.queue_start));
     }
 }

@@ -8,6 +8,7 @@ pub mod checkpoint;
 pub mod config;
 pub mod fast;
 pub mod learner;
+pub mod recipe;
 pub mod replay;
 pub mod run;
 pub mod sumtree;

@@ -53,7 +53,7 @@ pub struct Args {
     #[arg(long = "snapshots", value_name = "RUN")]
     snapshots: Vec<PathBuf>,
     /// Pick the HRL point with the least energy + PRICE x travel time (PRICE in J/s: the
-    /// recipe's own time price, 8000 for `recipes/shipped.json`, 6000 for
+    /// recipe's own time price, 8000 for `recipes/camera-demo.json`, 6000 for
     /// `recipes/vector-demo.json`) among those whose every run completed safely; copy it
     /// to OUT/selected/ and the scores to OUT/selected.md.
     #[arg(long, value_name = "PRICE")]

@@ -28,7 +28,8 @@ pub struct Args {
     #[arg(long, default_value = "cpu")]
     pub preset: String,
     /// Start from a whole training config instead of a preset: a run's own config.json,
-    /// or a recipe such as `recipes/shipped.json` (`make experiment`'s); `--steps`,
+    /// or a run recipe such as `recipes/vector-demo.json` (an ensemble recipe such as
+    /// `recipes/shipped.json` is `ecodrive ensemble --recipe`'s); `--steps`,
     /// `--reward` and `--set` still apply over it.
     #[arg(long, value_name = "CONFIG.json", conflicts_with = "preset")]
     pub recipe: Option<PathBuf>,
@@ -109,25 +110,8 @@ pub fn run(args: Args) -> Result<()> {
         let cfg = cfg.with_sets(&args.sets)?;
         Trainer::new(cfg, args.seed, &dev)?
     };
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
-    crate::io::write_atomic(
-        &args.out.join("config.json"),
-        serde_json::to_string_pretty(&trainer.cfg)?.as_bytes(),
-    )?;
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
-        .context("installing the Ctrl-C handler")?;
-    let outcome = train(&mut trainer, &args.out, &stop);
-    if let Err(e) = outcome {
-        // Keep the last good checkpoint: write nothing from a failed state.
-        return Err(e.context(format!(
-            "the last good checkpoint is kept in {} (resume with --resume)",
-            ckpt.display()
-        )));
-    }
-    finish(&trainer, &args.out)?;
+    let stop = stop_on_ctrl_c()?;
+    run_to_end(&mut trainer, &args.out, &stop, &Progress::new("")?)?;
     if stop.load(Ordering::SeqCst) {
         eprintln!(
             "interrupted at step {}: saved, continue with --resume",
@@ -144,15 +128,61 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
+/// A flag Ctrl-C raises: training stops after the current step and saves. Installed once
+/// per process.
+pub fn stop_on_ctrl_c() -> Result<Arc<AtomicBool>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
+        .context("installing the Ctrl-C handler")?;
+    Ok(stop)
+}
+
+/// A run's progress bar (rate and ETA) and the label that names it beside others, in
+/// the bar and in the lines logged without a terminal.
+pub struct Progress {
+    pub bar: ProgressBar,
+    label: String,
+}
+
+impl Progress {
+    pub fn new(label: &str) -> Result<Self> {
+        let bar = ProgressBar::new(0).with_prefix(label.to_string());
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{prefix}{elapsed_precise} [{bar:30}] {pos}/{len} {per_sec} ETA {eta} {msg}",
+            )?
+            .progress_chars("=> "),
+        );
+        Ok(Self {
+            bar,
+            label: label.to_string(),
+        })
+    }
+}
+
+/// Trains to the end of the run or until `stop`, in the run folder `out`: its
+/// config.json, checkpoints and snapshots, journey log, curves and final policy.
+pub fn run_to_end(t: &mut Trainer, out: &Path, stop: &AtomicBool, p: &Progress) -> Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    crate::io::write_atomic(
+        &out.join("config.json"),
+        serde_json::to_string_pretty(&t.cfg)?.as_bytes(),
+    )?;
+    if let Err(e) = train(t, out, stop, p) {
+        // Keep the last good checkpoint: write nothing from a failed state.
+        return Err(e.context(format!(
+            "the last good checkpoint is kept in {} (resume with --resume)",
+            out.join(CHECKPOINT).display()
+        )));
+    }
+    finish(t, out)
+}
+
 /// The loop: steps until done or interrupted, with checkpoints every `checkpoint_every`.
-fn train(t: &mut Trainer, out: &Path, stop: &AtomicBool) -> Result<()> {
-    let bar = ProgressBar::new(t.cfg.steps);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:30}] {pos}/{len} {per_sec} ETA {eta} {msg}",
-        )?
-        .progress_chars("=> "),
-    );
+fn train(t: &mut Trainer, out: &Path, stop: &AtomicBool, p: &Progress) -> Result<()> {
+    let (bar, label) = (&p.bar, &p.label);
+    bar.set_length(t.cfg.steps);
     bar.set_position(t.step);
     let started = Instant::now();
     let first = t.step;
@@ -170,14 +200,14 @@ fn train(t: &mut Trainer, out: &Path, stop: &AtomicBool) -> Result<()> {
             // Without a terminal (nohup, CI) the bar hides itself: log a line instead.
             if bar.is_hidden() && t.step.is_multiple_of(2_000) {
                 let rate = (t.step - first) as f64 / started.elapsed().as_secs_f64().max(1e-9);
-                eprintln!("step {} ({rate:.1} steps/s) {}", t.step, status(t));
+                eprintln!("{label}step {} ({rate:.1} steps/s) {}", t.step, status(t));
             }
         }
     }
     bar.finish_and_clear();
     let secs = started.elapsed().as_secs_f64();
     eprintln!(
-        "{} steps in {:.0} s ({:.1} steps/s)",
+        "{label}{} steps in {:.0} s ({:.1} steps/s)",
         t.step - first,
         secs,
         (t.step - first) as f64 / secs.max(1e-9)
