@@ -78,10 +78,12 @@ test('C30S20 at top speed ends with a results table of finite numbers, no consol
       // The status names the network and what it was trained for, from its manifest.
       const manifest = JSON.parse(await readFile(join(www, 'policy', 'manifest.json'), 'utf8'));
       const status = await page.$eval('#status', (e) => e.textContent);
-      const ensemble = manifest.ensemble ? `an ensemble of ${manifest.ensemble.length} networks acting on their mean Q-values, ` : '';
+      const members = manifest.ensemble ?? [];
+      const ensemble = members.length ? `an ensemble of ${members.length} networks acting on their mean Q-values, ` : '';
+      const each = members.length && members[0].averaged ? `each the mean of ${members[0].averaged.length} snapshots' parameters, ` : '';
       const averaged = manifest.averaged ? `the mean of ${manifest.averaged.length} snapshots' parameters, ` : '';
       assert.ok(
-        status.startsWith(`Trained policy loaded: ${ensemble}${averaged}${manifest.preset} preset`),
+        status.startsWith(`Trained policy loaded: ${ensemble}${each}${averaged}${manifest.preset} preset`),
         status,
       );
       const energy = manifest.reward?.energy ?? 0.1;
@@ -93,6 +95,10 @@ test('C30S20 at top speed ends with a results table of finite numbers, no consol
       // ... and a rule its training trips ran without.
       if (manifest.learning?.queue_start === false) {
         assert.match(status, /trained without the queue-start rule/);
+      }
+      const without = members.filter((m) => m.queue_start === false).length;
+      if (without > 0) {
+        assert.match(status, new RegExp(`${without} of its ${members.length} networks trained without the queue-start rule`));
       }
     }
     await page.selectOption('#scenario', 'C30S20');

@@ -203,6 +203,8 @@ struct PolicyInfo {
     learning: Option<ecodrive_core::network::weights::Learning>,
     /// Networks whose mean Q-values it acts on (1: one network, not an ensemble).
     members: usize,
+    /// An ensemble's members as its manifest lists them (null: one network).
+    ensemble: Option<Vec<ecodrive_core::network::weights::EnsembleMember>>,
     /// The snapshots' steps its parameters are the mean of (null: as trained).
     averaged: Option<Vec<u64>>,
 }
@@ -236,10 +238,11 @@ impl PolicyWeights {
 #[wasm_bindgen]
 impl PolicyWeights {
     /// `{ preset, steps, seed, commit, parameters, usesCamera, reward, learning, members,
-    /// averaged }` from the manifest (`reward`: `{ velocity, energy, time, lanechange,
+    /// ensemble, averaged }` from the manifest (`reward`: `{ velocity, energy, time, lanechange,
     /// danger, gp, ... }`; `learning`: `{ gamma, n_step, demo, demo_driver, imitation,
     /// queue_start }`, absent in early ones; `queue_start` since the seventeenth session;
-    /// `members`: networks of an ensemble, 1 for one; `averaged`: the snapshots' steps of a
+    /// `members`: networks of an ensemble, 1 for one; `ensemble`: its members' `{ seed,
+    /// steps, averaged, queue_start }`, or null; `averaged`: the snapshots' steps of a
     /// mean of parameters, or null). `parameters` counts every member's.
     pub fn describe(&self) -> Result<JsValue, JsError> {
         let m = &self.weights.manifest;
@@ -255,6 +258,7 @@ impl PolicyWeights {
             reward: m.reward,
             learning: m.learning.clone(),
             members,
+            ensemble: m.ensemble.clone(),
             averaged: m.averaged.clone(),
         })
     }

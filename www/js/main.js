@@ -174,19 +174,21 @@ function describePolicy(info) {
   }
   const reward = changed.length ? `reward: ${changed.join(', ')}` : "the paper's reward";
   const steps = info.steps.toLocaleString('en');
-  return `Trained policy loaded: ${describeNetworks(info)}${info.preset} preset, ${steps} decisions of ${decisionSeconds(info)}, ${reward}${describeLearning(info.learning)}.`;
+  return `Trained policy loaded: ${describeNetworks(info)}${info.preset} preset, ${steps} decisions of ${decisionSeconds(info)}, ${reward}${describeLearning(info.learning, info.ensemble)}.`;
 }
 
 /** An ensemble's size or a mean of snapshots, as the manifest records them. */
 function describeNetworks(info) {
   const parts = [];
   if (info.members > 1) parts.push(`an ensemble of ${info.members} networks acting on their mean Q-values`);
+  const each = info.ensemble?.map((m) => m.averaged?.length ?? 0) ?? [];
+  if (each.length && each.every((k) => k === each[0] && k > 1)) parts.push(`each the mean of ${each[0]} snapshots' parameters`);
   if (info.averaged) parts.push(`the mean of ${info.averaged.length} snapshots' parameters`);
   return parts.length ? `${parts.join(', ')}, ` : '';
 }
 
-/** The discount, returns, demonstrations and training rules of the manifest's `learning` (absent before). */
-function describeLearning(l) {
+/** The discount, returns, demonstrations and training rules of the manifest's `learning` (absent before), and of an ensemble's members. */
+function describeLearning(l, ensemble) {
   if (!l) return '';
   const parts = [`discount ${l.gamma} per decision`];
   if (l.n_step > 1) parts.push(`${l.n_step}-step returns`);
@@ -196,6 +198,8 @@ function describeLearning(l) {
     parts.push(`${Math.round(l.demo * 100)}% of its training trips driven by ${who} as demonstrations${margin}`);
   }
   if (l.queue_start === false) parts.push('trained without the queue-start rule it now drives with');
+  const without = ensemble?.filter((m) => m.queue_start === false).length ?? 0;
+  if (without > 0) parts.push(`${without} of its ${ensemble.length} networks trained without the queue-start rule it now drives with`);
   return `; ${parts.join(', ')}`;
 }
 
@@ -284,11 +288,16 @@ function drawCamera() {
   if (rgba.length === 320 * 160 * 4) {
     ctx.putImageData(new ImageData(new Uint8ClampedArray(rgba.buffer, rgba.byteOffset, rgba.length), 320, 160), 0, 0);
   }
-  const who = runs[i].policy === 'hrl'
-    ? `The HRL ego's front camera: the frames its network sees (320x160, one per decision every ${decisionSeconds(policyInfo)}, resized to 80x80, four stacked).`
-    : runs[i].policy === 'you'
-      ? 'Your front camera (the same renderer the HRL network sees through).'
-      : `The ${runs[i].label} ego's front camera (the HRL network's view; no policy loaded).`;
+  let who;
+  if (runs[i].policy === 'hrl') {
+    who = policyInfo.usesCamera
+      ? `The HRL ego's front camera: the frames its network sees (320x160, one per decision every ${decisionSeconds(policyInfo)}, resized to 80x80, four stacked).`
+      : "The HRL ego's front camera (320x160): the paper's network sees these frames; the loaded one reads only the 13-value sensor vector.";
+  } else if (runs[i].policy === 'you') {
+    who = 'Your front camera (the same renderer the HRL camera networks see through).';
+  } else {
+    who = `The ${runs[i].label} ego's front camera (the HRL camera networks' view; no policy loaded).`;
+  }
   if ($('camera-caption').textContent !== who) $('camera-caption').textContent = who;
 }
 
