@@ -197,6 +197,7 @@ fn an_ensemble_recipe_trains_its_runs_and_ensembles_their_averages() {
     };
     assert_ok(&build(&two, "2"));
     let m = manifest(&two.join("policy"));
+    assert_eq!(m["recipe"], s(&recipe));
     assert_eq!(
         m["ensemble"],
         serde_json::json!([

@@ -96,6 +96,7 @@ test('C30S20 at top speed ends with a results table of finite numbers, no consol
       if (manifest.learning?.queue_start === false) {
         assert.match(status, /trained without the queue-start rule/);
       }
+      if (manifest.recipe) assert.ok(status.includes(`; built from ${manifest.recipe}.`), status);
       const without = members.filter((m) => m.queue_start === false).length;
       if (without > 0) {
         assert.match(status, new RegExp(`${without} of its ${members.length} networks trained without the queue-start rule`));

@@ -205,6 +205,8 @@ struct PolicyInfo {
     members: usize,
     /// An ensemble's members as its manifest lists them (null: one network).
     ensemble: Option<Vec<ecodrive_core::network::weights::EnsembleMember>>,
+    /// The ensemble recipe it was built from (null: none recorded).
+    recipe: Option<String>,
     /// The snapshots' steps its parameters are the mean of (null: as trained).
     averaged: Option<Vec<u64>>,
 }
@@ -238,11 +240,12 @@ impl PolicyWeights {
 #[wasm_bindgen]
 impl PolicyWeights {
     /// `{ preset, steps, seed, commit, parameters, usesCamera, reward, learning, members,
-    /// ensemble, averaged }` from the manifest (`reward`: `{ velocity, energy, time, lanechange,
+    /// ensemble, recipe, averaged }` from the manifest (`reward`: `{ velocity, energy, time, lanechange,
     /// danger, gp, ... }`; `learning`: `{ gamma, n_step, demo, demo_driver, imitation,
     /// queue_start }`, absent in early ones; `queue_start` since the seventeenth session;
     /// `members`: networks of an ensemble, 1 for one; `ensemble`: its members' `{ seed,
-    /// steps, averaged, queue_start }`, or null; `averaged`: the snapshots' steps of a
+    /// steps, averaged, queue_start }`, or null; `recipe`: the ensemble recipe it was built
+    /// from, or null; `averaged`: the snapshots' steps of a
     /// mean of parameters, or null). `parameters` counts every member's.
     pub fn describe(&self) -> Result<JsValue, JsError> {
         let m = &self.weights.manifest;
@@ -259,6 +262,7 @@ impl PolicyWeights {
             learning: m.learning.clone(),
             members,
             ensemble: m.ensemble.clone(),
+            recipe: m.recipe.clone(),
             averaged: m.averaged.clone(),
         })
     }

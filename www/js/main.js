@@ -174,7 +174,7 @@ function describePolicy(info) {
   }
   const reward = changed.length ? `reward: ${changed.join(', ')}` : "the paper's reward";
   const steps = info.steps.toLocaleString('en');
-  return `Trained policy loaded: ${describeNetworks(info)}${info.preset} preset, ${steps} decisions of ${decisionSeconds(info)}, ${reward}${describeLearning(info.learning, info.ensemble)}.`;
+  return `Trained policy loaded: ${describeNetworks(info)}${info.preset} preset, ${steps} decisions of ${decisionSeconds(info)}, ${reward}${describeLearning(info.learning, info.ensemble)}${info.recipe ? `; built from ${info.recipe}` : ''}.`;
 }
 
 /** An ensemble's size or a mean of snapshots, as the manifest records them. */

@@ -55,6 +55,10 @@ pub struct Manifest {
     /// one network.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ensemble: Option<Vec<EnsembleMember>>,
+    /// The ensemble recipe it was built from, as `ecodrive ensemble --recipe` was given it
+    /// (`recipes/shipped.json`); absent when not built from one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recipe: Option<String>,
 }
 
 /// Where one network of an ensemble came from.
@@ -122,6 +126,7 @@ impl Manifest {
             learning: None,
             averaged: None,
             ensemble: None,
+            recipe: None,
         }
     }
 

@@ -94,12 +94,12 @@ struct Loaded {
 }
 
 pub fn run_average(args: AverageArgs) -> Result<()> {
-    run(&args.folders()?, &args.out, average)
+    run(&args.folders()?, &args.out, average, None)
 }
 
 pub fn run_ensemble(args: Args) -> Result<()> {
     match &args.recipe {
-        None => run(&args.policies, &args.out, ensemble),
+        None => run(&args.policies, &args.out, ensemble, None),
         Some(recipe) => run_recipe(recipe, args.jobs, &args.out),
     }
 }
@@ -160,10 +160,10 @@ fn run_recipe(path: &Path, jobs: Option<usize>, out: &Path) -> Result<()> {
             })
             .collect();
         let average = run.join("average");
-        self::run(&folders, &average, self::average)?;
+        self::run(&folders, &average, self::average, None)?;
         averages.push(average);
     }
-    self::run(&averages, &out.join("policy"), ensemble)
+    self::run(&averages, &out.join("policy"), ensemble, Some(path))
 }
 
 /// One member run to its end: a fresh run, or its checkpoint continued (refused when the
@@ -197,9 +197,12 @@ fn train_member(
 
 type Combine = fn(&[Loaded]) -> Result<(Manifest, Tensors)>;
 
-fn run(folders: &[PathBuf], out: &Path, combine: Combine) -> Result<()> {
+/// Combines the policy folders into `out`, its manifest naming the recipe it was built
+/// from, if any.
+fn run(folders: &[PathBuf], out: &Path, combine: Combine, recipe: Option<&Path>) -> Result<()> {
     let loaded = load(folders)?;
-    let (manifest, tensors) = combine(&loaded)?;
+    let (mut manifest, tensors) = combine(&loaded)?;
+    manifest.recipe = recipe.map(|r| r.display().to_string());
     write(out, &manifest, &tensors)?;
     let what = match &manifest.averaged {
         Some(steps) => format!("the mean of the snapshots at steps {steps:?}"),
