@@ -113,6 +113,11 @@ fn run_recipe(path: &Path, jobs: Option<usize>, out: &Path) -> Result<()> {
     let runs: Vec<PathBuf> = (1..=members.len())
         .map(|i| out.join(format!("member{i}")))
         .collect();
+    // A checkpoint of another run is refused before anything trains, not when its turn
+    // comes.
+    for (member, run) in members.iter().zip(&runs) {
+        resumed(member, &run.join("train"))?;
+    }
     let stop = train_cmd::stop_on_ctrl_c()?;
     let bars = MultiProgress::new();
     let next = AtomicUsize::new(0);
@@ -131,8 +136,13 @@ fn run_recipe(path: &Path, jobs: Option<usize>, out: &Path) -> Result<()> {
                         let progress = train_cmd::Progress::new(&label)?;
                         bars.add(progress.bar.clone());
                         let run = runs[i].join("train");
-                        pool.install(|| train_member(&members[i], &run, &stop, &progress))
-                            .with_context(|| format!("{label}({})", runs[i].display()))?;
+                        let trained =
+                            pool.install(|| train_member(&members[i], &run, &stop, &progress));
+                        if let Err(e) = trained {
+                            // The other runs save and stop too: the error is reported now.
+                            stop.store(true, Ordering::SeqCst);
+                            return Err(e.context(format!("{label}({})", runs[i].display())));
+                        }
                     }
                 })
             })
@@ -166,31 +176,39 @@ fn run_recipe(path: &Path, jobs: Option<usize>, out: &Path) -> Result<()> {
     self::run(&averages, &out.join("policy"), ensemble, Some(path))
 }
 
-/// One member run to its end: a fresh run, or its checkpoint continued (refused when the
-/// checkpoint is another recipe's run); a finished run is left as it is.
+/// The member's run as its checkpoint left it (None: not started), refused when the
+/// checkpoint is another run's.
+fn resumed(member: &Member, run: &Path) -> Result<Option<Trainer>> {
+    let ckpt = run.join(train_cmd::CHECKPOINT);
+    if !ckpt.exists() {
+        return Ok(None);
+    }
+    let t = checkpoint::load(&ckpt, &Device::Cpu)?;
+    if t.cfg != member.cfg || t.seed != member.seed {
+        bail!(
+            "{} is another run (other settings or seed) than the recipe's: move it away",
+            ckpt.display()
+        );
+    }
+    Ok(Some(t))
+}
+
+/// One member run to its end: a fresh run or its checkpoint continued; a finished run is
+/// left as it is.
 fn train_member(
     member: &Member,
     run: &Path,
     stop: &AtomicBool,
     progress: &train_cmd::Progress,
 ) -> Result<()> {
-    let ckpt = run.join(train_cmd::CHECKPOINT);
-    let mut trainer = if ckpt.exists() {
-        let t = checkpoint::load(&ckpt, &Device::Cpu)?;
-        if t.cfg != member.cfg || t.seed != member.seed {
-            bail!(
-                "{} is another run (other settings or seed) than the recipe's: move it away",
-                ckpt.display()
-            );
-        }
-        if t.done() {
+    let mut trainer = match resumed(member, run)? {
+        Some(t) if t.done() => {
             progress.bar.finish_and_clear();
             eprintln!("{} trained already", run.display());
             return Ok(());
         }
-        t
-    } else {
-        Trainer::new(member.cfg.clone(), member.seed, &Device::Cpu)?
+        Some(t) => t,
+        None => Trainer::new(member.cfg.clone(), member.seed, &Device::Cpu)?,
     };
     train_cmd::run_to_end(&mut trainer, run, stop, progress)
 }
