@@ -116,7 +116,7 @@ fn run_recipe(path: &Path, jobs: Option<usize>, out: &Path) -> Result<()> {
     // A checkpoint of another run is refused before anything trains, not when its turn
     // comes.
     for (member, run) in members.iter().zip(&runs) {
-        resumed(member, &run.join("train"))?;
+        checkpoint_step(member, &run.join("train"))?;
     }
     let stop = train_cmd::stop_on_ctrl_c()?;
     let bars = MultiProgress::new();
@@ -176,21 +176,23 @@ fn run_recipe(path: &Path, jobs: Option<usize>, out: &Path) -> Result<()> {
     self::run(&averages, &out.join("policy"), ensemble, Some(path))
 }
 
-/// The member's run as its checkpoint left it (None: not started), refused when the
-/// checkpoint is another run's.
-fn resumed(member: &Member, run: &Path) -> Result<Option<Trainer>> {
+/// The step the member's checkpoint reached (None: not started), read without its replay
+/// memory; refused when the checkpoint is another run's.
+fn checkpoint_step(member: &Member, run: &Path) -> Result<Option<u64>> {
     let ckpt = run.join(train_cmd::CHECKPOINT);
     if !ckpt.exists() {
         return Ok(None);
     }
-    let t = checkpoint::load(&ckpt, &Device::Cpu)?;
-    if t.cfg != member.cfg || t.seed != member.seed {
+    let bytes = std::fs::read(&ckpt).with_context(|| format!("reading {}", ckpt.display()))?;
+    let part =
+        checkpoint::read_policy(&bytes).with_context(|| format!("loading {}", ckpt.display()))?;
+    if part.cfg != member.cfg || part.seed != member.seed {
         bail!(
             "{} is another run (other settings or seed) than the recipe's: move it away",
             ckpt.display()
         );
     }
-    Ok(Some(t))
+    Ok(Some(part.step))
 }
 
 /// One member run to its end: a fresh run or its checkpoint continued; a finished run is
@@ -201,13 +203,13 @@ fn train_member(
     stop: &AtomicBool,
     progress: &train_cmd::Progress,
 ) -> Result<()> {
-    let mut trainer = match resumed(member, run)? {
-        Some(t) if t.done() => {
+    let mut trainer = match checkpoint_step(member, run)? {
+        Some(step) if step >= member.cfg.steps => {
             progress.bar.finish_and_clear();
             eprintln!("{} trained already", run.display());
             return Ok(());
         }
-        Some(t) => t,
+        Some(_) => checkpoint::load(&run.join(train_cmd::CHECKPOINT), &Device::Cpu)?,
         None => Trainer::new(member.cfg.clone(), member.seed, &Device::Cpu)?,
     };
     train_cmd::run_to_end(&mut trainer, run, stop, progress)
