@@ -18,7 +18,11 @@ pub const TRIGGER_MARGIN: f64 = 10.0;
 pub const START_RANGE: f64 = 60.0;
 /// Start-in-green and queue start hand back to the learned policy at this speed, m/s.
 pub const START_RELEASE_SPEED: f64 = 5.0;
-/// Queue start: the stopped ego follows a leader moving at least this fast, m/s...
+/// Queue start: the ego standing or crawling below this, m/s (twice [`STOPPED`]: an ego
+/// creeping at 0.502 m/s behind a stop-and-go queue never counted as stopped and crawled
+/// for 160 s)...
+pub const QUEUE_EGO_SPEED: f64 = 1.0;
+/// ...follows a leader moving at least this fast, m/s...
 pub const QUEUE_LEADER_SPEED: f64 = 1.0;
 /// ...once the gap to it has opened to this, m (the guarded ego stands about 3 m behind)...
 pub const QUEUE_GAP: f64 = 6.0;
@@ -89,11 +93,11 @@ pub fn w_sir(p: &Perception) -> bool {
         && !clears_before_red(p)
 }
 
-/// The queue-start trigger: the ego stopped before the line, its leader moving away at
-/// [`QUEUE_LEADER_SPEED`] or more, the gap opened to [`QUEUE_GAP`] but not past
+/// The queue-start trigger: the ego below [`QUEUE_EGO_SPEED`] before the line, its leader
+/// moving away at [`QUEUE_LEADER_SPEED`] or more, the gap opened to [`QUEUE_GAP`] but not past
 /// [`QUEUE_REACH`] (a departing leader passes through that window while the ego stands).
 pub fn leader_pulls_away(p: &Perception) -> bool {
-    p.v < STOPPED
+    p.v < QUEUE_EGO_SPEED
         && p.d_r > 0.0
         && (QUEUE_GAP..=QUEUE_REACH).contains(&p.radar.d_f)
         && p.radar.v_f >= QUEUE_LEADER_SPEED
@@ -327,6 +331,12 @@ pub(crate) mod tests {
         assert_eq!(off.mode(&p, 5.0), Mode::Learned, "the rule switched off");
         let mut m = DecisionManager::new();
         assert_eq!(m.mode(&p, 5.0), Mode::QueueStart);
+        // A crawling ego counts as standing in the queue, a rolling one does not.
+        for (v, mode) in [(0.9, Mode::QueueStart), (1.0, Mode::Learned)] {
+            let mut crawling = p;
+            crawling.v = v;
+            assert_eq!(DecisionManager::new().mode(&crawling, 5.0), mode, "{v}");
+        }
         // IDM toward the leader, and toward the stop line outside green.
         let idm = ego_idm();
         let a = rule_accel(Mode::QueueStart, &idm, &p).unwrap();
