@@ -94,8 +94,9 @@ pub fn w_sir(p: &Perception) -> bool {
 }
 
 /// The queue-start trigger: the ego below [`QUEUE_EGO_SPEED`] before the line, its leader
-/// moving away at [`QUEUE_LEADER_SPEED`] or more, the gap opened to [`QUEUE_GAP`] but not past
-/// [`QUEUE_REACH`] (a departing leader passes through that window while the ego stands).
+/// moving away at [`QUEUE_LEADER_SPEED`] or more, the gap opened to [`QUEUE_GAP`] but not
+/// past [`QUEUE_REACH`] (a departing leader passes through that window while the ego
+/// stands).
 pub fn leader_pulls_away(p: &Perception) -> bool {
     p.v < QUEUE_EGO_SPEED
         && p.d_r > 0.0
