@@ -193,7 +193,9 @@ function describeLearning(l, ensemble) {
   const parts = [`discount ${l.gamma} per decision`];
   if (l.n_step > 1) parts.push(`${l.n_step}-step returns`);
   if (l.demo > 0) {
-    const who = l.demo_driver === 'graph' ? 'the Graph planner' : l.demo_driver.toUpperCase();
+    const planner = { graph: 'the Graph planner', oracle: 'the full-knowledge oracle' }[l.demo_driver];
+    const price = l.demo_price != null ? ` at a time price of ${l.demo_price / 1000} kJ/s` : '';
+    const who = planner ? `${planner}${price}` : l.demo_driver.toUpperCase();
     const margin = l.imitation > 0 ? `, imitated with a margin loss (weight ${l.imitation})` : '';
     parts.push(`${Math.round(l.demo * 100)}% of its training trips driven by ${who} as demonstrations${margin}`);
   }

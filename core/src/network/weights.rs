@@ -86,8 +86,11 @@ pub struct Learning {
     pub n_step: usize,
     /// Share of its training episodes a baseline drove as demonstrations (0: none).
     pub demo: f64,
-    /// That baseline (`graph`, `idm`).
+    /// That baseline (`graph`, `idm`, `oracle`).
     pub demo_driver: String,
+    /// A planning teacher's time price, J/s (absent: GBTPA's default, 4 kJ/s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub demo_price: Option<f64>,
     /// Weight of DQfD's large-margin loss on the demonstrations (0: none).
     pub imitation: f64,
     /// Whether its training trips ran the decision manager's queue start (absent before
@@ -310,7 +313,8 @@ mod tests {
                 gamma: 0.997,
                 n_step: 5,
                 demo: 0.25,
-                demo_driver: "graph".into(),
+                demo_driver: "oracle".into(),
+                demo_price: Some(6000.0),
                 imitation: 1.0,
                 queue_start: Some(false),
             }),

@@ -48,6 +48,7 @@ fn write(part: &PolicyPart, out: &Path) -> Result<()> {
             n_step: part.cfg.n_step,
             demo: part.cfg.demo,
             demo_driver: part.cfg.demo_driver.name().to_string(),
+            demo_price: part.cfg.demo_price,
             imitation: part.cfg.learn.imitation,
             queue_start: Some(part.cfg.queue_start),
         }),

@@ -51,6 +51,10 @@ pub struct TrainConfig {
     /// The baseline that drives the demonstrations.
     #[serde(default)]
     pub demo_driver: Teacher,
+    /// The time price of a planning teacher (`graph`, `oracle`), J/s: the weight its search
+    /// puts on a second of travel. None: GBTPA's default, 4 kJ/s.
+    #[serde(default)]
+    pub demo_price: Option<f64>,
     /// Range of the training trips' demand, veh/h in every lane, drawn per trip (`--set
     /// demand=[120,900]`, the stress sweep's range); None: the world's 360 veh/h.
     #[serde(default)]
@@ -70,6 +74,9 @@ pub enum Teacher {
     #[default]
     Graph,
     Idm,
+    /// The full-knowledge planner (GBTPA against the replayed future traffic): a
+    /// privileged teacher; the learner still sees only its own observations.
+    Oracle,
 }
 
 impl Teacher {
@@ -78,6 +85,7 @@ impl Teacher {
         match self {
             Teacher::Graph => "graph",
             Teacher::Idm => "idm",
+            Teacher::Oracle => "oracle",
         }
     }
 }
@@ -206,6 +214,20 @@ impl TrainConfig {
                 v.to_string(),
             )?;
         }
+        if let Some(p) = self.demo_price {
+            range(
+                "demo_price",
+                p.is_finite() && p >= 0.0,
+                "finite, >= 0 J/s",
+                p.to_string(),
+            )?;
+            range(
+                "demo_price",
+                self.demo_driver != Teacher::Idm,
+                "IDM plans nothing to price; set it for demo_driver graph or oracle",
+                p.to_string(),
+            )?;
+        }
         range(
             "n_step",
             (1..=64).contains(&self.n_step),
@@ -280,6 +302,7 @@ impl TrainConfig {
             decision_every: paper_decision_every(),
             demo: 0.0,
             demo_driver: Teacher::Graph,
+            demo_price: None,
             demand: None,
             queue_start: true,
         };
@@ -485,8 +508,8 @@ mod tests {
             (l.gamma, l.n_step, l.imitation)
         );
         assert_eq!(
-            (cfg.demo, cfg.demo_driver.name()),
-            (l.demo, &*l.demo_driver)
+            (cfg.demo, cfg.demo_driver.name(), cfg.demo_price),
+            (l.demo, &*l.demo_driver, l.demo_price)
         );
     }
 

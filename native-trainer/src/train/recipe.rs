@@ -114,7 +114,7 @@ fn same_task(a: &TrainConfig, b: &TrainConfig) -> bool {
         && (a.learn.gamma, a.learn.imitation, a.learn.margin)
             == (b.learn.gamma, b.learn.imitation, b.learn.margin)
         && a.n_step == b.n_step
-        && (a.demo, a.demo_driver) == (b.demo, b.demo_driver)
+        && (a.demo, a.demo_driver, a.demo_price) == (b.demo, b.demo_driver, b.demo_price)
 }
 
 #[cfg(test)]

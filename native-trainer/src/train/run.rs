@@ -4,7 +4,8 @@
 use anyhow::{Context, Result, bail};
 use candle_core::Device;
 use ecodrive_core::agent::{ACTION_COUNT, Action, Env, Obs, STACK};
-use ecodrive_core::baselines::{GraphPolicy, IdmPolicy};
+use ecodrive_core::baselines::graph::GraphParams;
+use ecodrive_core::baselines::{GraphPolicy, IdmPolicy, OraclePolicy};
 use ecodrive_core::ego::sensors::OBS_LEN;
 use ecodrive_core::policy::Policy;
 use rand::{RngExt, SeedableRng};
@@ -181,9 +182,18 @@ impl Trainer {
         if !demo {
             return Ok(None);
         }
+        let world = &self.env.config().world;
+        let params = GraphParams {
+            time_weight: self
+                .cfg
+                .demo_price
+                .unwrap_or(GraphParams::default().time_weight),
+            ..GraphParams::default()
+        };
         Ok(Some(match self.cfg.demo_driver {
-            Teacher::Graph => Box::new(GraphPolicy::new(&self.env.config().world)?),
+            Teacher::Graph => Box::new(GraphPolicy::with_params(world, &params)?),
             Teacher::Idm => Box::new(IdmPolicy::new()),
+            Teacher::Oracle => Box::new(OraclePolicy::with_params(world, &params)?),
         }))
     }
 

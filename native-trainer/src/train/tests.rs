@@ -345,6 +345,13 @@ fn settings_are_set_by_name_and_bad_ones_are_refused_by_name() {
         .with_sets(&["demo=0.25,demo_driver=idm".into()])
         .unwrap();
     assert_eq!((d.demo, d.demo_driver), (0.25, Teacher::Idm));
+    let o = smoke(100)
+        .with_sets(&["demo_driver=oracle,demo_price=6000".into()])
+        .unwrap();
+    assert_eq!(
+        (o.demo_driver, o.demo_price),
+        (Teacher::Oracle, Some(6000.0))
+    );
     for (set, want) in [
         ("gamma=0.9", "no training setting `gamma`"),
         ("learn=1", "group"),
@@ -358,6 +365,9 @@ fn settings_are_set_by_name_and_bad_ones_are_refused_by_name() {
         ("demo=1.5", "demo = 1.5"),
         ("demo=-0.1", "demo = -0.1"),
         ("demo_driver=gbtpa", "demo_driver"),
+        ("demo_price=-1", "demo_price = -1"),
+        ("demo_price=NaN", "demo_price"),
+        ("demo_driver=idm,demo_price=4000", "IDM plans nothing"),
     ] {
         let err = format!("{:#}", smoke(100).with_sets(&[set.into()]).unwrap_err());
         assert!(err.contains(want), "{set}: {err}");
@@ -378,16 +388,37 @@ fn the_demonstration_share_is_drawn_per_episode() {
 /// where an uninterrupted run does.
 #[test]
 fn demonstrations_drive_like_their_baseline_and_resume_exactly() {
-    use ecodrive_core::baselines::GraphPolicy;
+    demonstrations_like("graph", None);
+}
+
+/// The oracle teaches the same way, at the time price asked (0 J/s: its most frugal
+/// trips, about 28 % slower than at the default): it plans against the replayed future
+/// once, at its first decision, so a resumed demonstration re-plans to the same trip.
+#[test]
+fn oracle_demonstrations_drive_like_the_oracle_at_their_price_and_resume_exactly() {
+    demonstrations_like("oracle", Some(0.0));
+}
+
+fn demonstrations_like(teacher: &str, price: Option<f64>) {
+    use ecodrive_core::baselines::graph::GraphParams;
+    use ecodrive_core::baselines::{GraphPolicy, OraclePolicy};
     use ecodrive_core::config::ValidConfig;
-    use ecodrive_core::policy::run_episode;
+    use ecodrive_core::policy::{Policy, run_episode};
     use ecodrive_core::world::World;
     use rand::SeedableRng;
 
     let dev = Device::Cpu;
     let cfg = smoke(800)
-        .with_sets(&["decision_every=12,demo=1".into()])
+        .with_sets(&[format!("decision_every=12,demo=1,demo_driver={teacher}")])
         .unwrap();
+    let cfg = TrainConfig {
+        demo_price: price,
+        ..cfg
+    };
+    let params = GraphParams {
+        time_weight: price.unwrap_or(GraphParams::default().time_weight),
+        ..GraphParams::default()
+    };
     let mut straight = Trainer::new(cfg.clone(), 3, &dev).unwrap();
     finish(&mut straight);
     assert!(straight.journeys.len() >= 2, "{}", straight.journeys.len());
@@ -400,8 +431,11 @@ fn demonstrations_drive_like_their_baseline_and_resume_exactly() {
         let valid = ValidConfig::try_from(cfg.env().world).unwrap();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let mut world = World::from_valid(&valid, Some(entry.entry()), &mut rng).unwrap();
-        let mut graph = GraphPolicy::new(world.config()).unwrap();
-        run_episode(&mut world, &mut graph, |_| {}).unwrap();
+        let mut baseline: Box<dyn Policy> = match teacher {
+            "oracle" => Box::new(OraclePolicy::with_params(world.config(), &params).unwrap()),
+            _ => Box::new(GraphPolicy::with_params(world.config(), &params).unwrap()),
+        };
+        run_episode(&mut world, baseline.as_mut(), |_| {}).unwrap();
         let g = world.ego_run().unwrap().metrics();
         let (dt, de) = (
             j.travel_time_s / g.travel_time_s - 1.0,
