@@ -16,4 +16,4 @@ pub mod sumtree;
 mod tests;
 
 pub use config::TrainConfig;
-pub use run::{Journey, Trainer};
+pub use run::{Journey, RULES, Trainer};

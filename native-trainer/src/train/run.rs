@@ -3,11 +3,12 @@
 
 use anyhow::{Context, Result, bail};
 use candle_core::Device;
-use ecodrive_core::agent::{ACTION_COUNT, Action, Env, Obs, STACK};
+use ecodrive_core::agent::{ACTION_COUNT, Action, Env, Mode, Obs, STACK};
 use ecodrive_core::baselines::graph::GraphParams;
 use ecodrive_core::baselines::{GraphPolicy, IdmPolicy, OraclePolicy};
 use ecodrive_core::ego::sensors::OBS_LEN;
 use ecodrive_core::policy::Policy;
+use ecodrive_core::world::DT;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -45,7 +46,19 @@ pub struct Journey {
     /// Its drawn demand, veh/h per lane (`TrainConfig::demand`); None: the world's.
     #[serde(default)]
     pub demand_vph: Option<f64>,
+    /// Seconds each of the decision manager's rules drove instead of the learned action,
+    /// in [`RULES`] order (zero in logs written before they were counted).
+    #[serde(default)]
+    pub rule_s: [f64; RULES.len()],
 }
+
+/// The manager's modes other than the learned one, in the journey log's column order.
+pub const RULES: [Mode; 4] = [
+    Mode::Emergency,
+    Mode::StopInRed,
+    Mode::StartInGreen,
+    Mode::QueueStart,
+];
 
 /// The running episode: enough to re-simulate it exactly on resume.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -64,6 +77,9 @@ pub struct Episode {
     /// A baseline drives it (`TrainConfig::demo`); its actions are the baseline's.
     #[serde(default)]
     pub demo: bool,
+    /// Physics steps driven by each mode so far, indexed by [`Mode::index`].
+    #[serde(default)]
+    pub mode_steps: [u32; Mode::ALL.len()],
 }
 
 /// Whether training episode `episode_seed` is a demonstration, for a run whose `demo`
@@ -131,6 +147,7 @@ impl Trainer {
                 v_sum: 0.0,
                 pending: Vec::new(),
                 demo: false,
+                mode_steps: [0; Mode::ALL.len()],
             },
             obs: Obs {
                 vectors: [[0.0; OBS_LEN]; STACK],
@@ -173,6 +190,7 @@ impl Trainer {
             v_sum: 0.0,
             pending: Vec::new(),
             demo,
+            mode_steps: [0; Mode::ALL.len()],
         };
         Ok(())
     }
@@ -272,6 +290,9 @@ impl Trainer {
         self.ep.ret += s.reward;
         self.ep.gp += s.info.terms.gp;
         self.ep.v_sum += s.info.speed;
+        for (total, n) in self.ep.mode_steps.iter_mut().zip(s.info.mode_steps) {
+            *total += n;
+        }
         self.step += 1;
         self.learn()?;
         let m = s.info.metrics;
@@ -300,6 +321,7 @@ impl Trainer {
             red_light: m.red_light_violations,
             demo: self.ep.demo,
             demand_vph: self.env.demand(),
+            rule_s: RULES.map(|m| f64::from(self.ep.mode_steps[m.index()]) * DT),
         };
         self.journeys.push(journey.clone());
         self.episodes += 1;

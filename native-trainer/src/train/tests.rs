@@ -470,3 +470,47 @@ fn demonstrations_like(teacher: &str, price: Option<f64>) {
     );
     assert!(err.contains("demonstration"), "{err}");
 }
+
+/// Each journey logs how long each of the manager's rules drove: never more than the trip,
+/// and an exploring learner meets the rules (it brakes toward stopped queues and starts
+/// from the line); the log holds them as named columns.
+#[test]
+fn journeys_log_the_seconds_each_rule_drove() {
+    use super::run::RULES;
+    let mut t = Trainer::new(smoke(2_500), 4, &Device::Cpu).unwrap();
+    finish(&mut t);
+    let mut total = [0.0; RULES.len()];
+    for j in &t.journeys {
+        let ruled: f64 = j.rule_s.iter().sum();
+        assert!(j.rule_s.iter().all(|&s| s >= 0.0), "{j:?}");
+        assert!(ruled <= j.travel_time_s + 1e-9, "{j:?}");
+        for (sum, s) in total.iter_mut().zip(j.rule_s) {
+            *sum += s;
+        }
+    }
+    assert!(total.iter().sum::<f64>() > 0.0, "{total:?}");
+    let path = std::env::temp_dir().join(format!("ecodrive-rules-{}.csv", std::process::id()));
+    crate::cmd::train::log::write_csv(&path, &t.journeys).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::remove_file(&path).ok();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(
+        header[header.len() - RULES.len()..],
+        [
+            "emergency_s",
+            "stop_in_red_s",
+            "start_in_green_s",
+            "queue_start_s"
+        ]
+    );
+    let last = header.len() - 1;
+    for (line, j) in lines.zip(&t.journeys) {
+        let fields: Vec<&str> = line.split(',').collect();
+        assert_eq!(fields.len(), header.len(), "{line}");
+        assert_eq!(
+            fields[last].parse::<f64>().unwrap(),
+            (j.rule_s[3] * 100.0).round() / 100.0
+        );
+    }
+}

@@ -6,7 +6,7 @@ use std::path::Path;
 use anyhow::Result;
 
 use crate::plot::{Curve, curves};
-use crate::train::Journey;
+use crate::train::{Journey, RULES};
 
 const HEADER: &str = "episode,step,scenario,epsilon,avg_speed_kph,energy_kj,gp_sum,lane_changes,return,travel_time_s,completed,collisions,red_light,demo,demand_vph";
 
@@ -14,11 +14,14 @@ const HEADER: &str = "episode,step,scenario,epsilon,avg_speed_kph,energy_kj,gp_s
 /// checkpoint exactly).
 pub fn write_csv(path: &Path, journeys: &[Journey]) -> Result<()> {
     let mut s = String::from(HEADER);
+    for m in RULES {
+        write!(s, ",{}_s", m.name())?;
+    }
     s.push('\n');
     for j in journeys {
         writeln!(
             s,
-            "{},{},{},{:.5},{:.3},{:.3},{:.3},{},{:.3},{:.2},{},{},{},{},{}",
+            "{},{},{},{:.5},{:.3},{:.3},{:.3},{},{:.3},{:.2},{},{},{},{},{},{}",
             j.episode,
             j.step,
             j.scenario,
@@ -33,7 +36,8 @@ pub fn write_csv(path: &Path, journeys: &[Journey]) -> Result<()> {
             j.collisions,
             j.red_light,
             j.demo,
-            j.demand_vph.map_or(String::new(), |d| d.to_string())
+            j.demand_vph.map_or(String::new(), |d| d.to_string()),
+            j.rule_s.map(|t| format!("{t:.2}")).join(",")
         )?;
     }
     crate::io::write_atomic(path, s.as_bytes())

@@ -1,7 +1,7 @@
 //! `ecodrive train`: trains the hybrid agent's network, with a progress bar, a per-journey
 //! CSV log, training curves, atomic checkpoints, Ctrl-C to save and stop, and `--resume`.
 
-mod log;
+pub(crate) mod log;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
