@@ -8,7 +8,7 @@ use std::process::Output;
 const POLICIES: &str = "idm,graph";
 const HEADER: &str = "policy,scenario,entry_s,speed_kph,seed,energy_kj,energy_regen_kj,\
                       travel_time_s,stops,lane_changes,collisions,red_light_violations,completed,\
-                      sweep,demand_veh_h,entry_delay_s,exit_speed_kph,exit_debt_kj,exit_debt_s";
+                      sweep,demand_veh_h,entry_delay_s,exit_speed_kph,exit_debt_kj,exit_debt_s,stopped_s";
 
 fn out_dir(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("eval-{name}"));
@@ -60,7 +60,7 @@ fn small_grid_writes_runs_summary_and_plots() {
         }
     }
     for r in &rows {
-        assert_eq!(r.len(), 19, "{r:?}");
+        assert_eq!(r.len(), 20, "{r:?}");
         assert_eq!((r[13], r[14]), ("grid", ""), "{r:?}");
         for value in &r[2..12] {
             let x: f64 = value.parse().unwrap_or_else(|_| panic!("{value} in {r:?}"));
@@ -80,6 +80,10 @@ fn small_grid_writes_runs_summary_and_plots() {
             assert_eq!((debt_kj, debt_s), (0.0, 0.0), "{r:?}");
         }
         assert!(debt_kj >= 0.0 && debt_s >= 0.0, "{r:?}");
+        // Standing still: never longer than the trip, and only on a trip that stopped.
+        let stood = num(19);
+        assert!((0.0..travel).contains(&stood), "{r:?}");
+        assert!(stood == 0.0 || r[8] != "0", "{r:?}");
     }
 
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();

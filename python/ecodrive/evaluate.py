@@ -14,7 +14,7 @@ from .env import IntersectionEnv
 HEADER = (
     "policy,scenario,entry_s,speed_kph,seed,energy_kj,energy_regen_kj,travel_time_s,stops,"
     "lane_changes,collisions,red_light_violations,completed,sweep,demand_veh_h,entry_delay_s,"
-    "exit_speed_kph,exit_debt_kj,exit_debt_s"
+    "exit_speed_kph,exit_debt_kj,exit_debt_s,stopped_s"
 ).split(",")
 
 # The paper's grid, C-major as `ecodrive eval --scenarios all` runs it.
@@ -87,6 +87,7 @@ def _run(env: IntersectionEnv, policy: Callable, name: str, scenario: str, seed:
         "exit_speed_kph": info["exit_speed_kph"],
         "exit_debt_kj": info["exit_debt_kj"],
         "exit_debt_s": info["exit_debt_s"],
+        "stopped_s": info["stopped_s"],
     }
 
 
@@ -122,6 +123,7 @@ def runs_csv(rows: Iterable[dict[str, Any]]) -> str:
                     f"{r['exit_speed_kph']:.3f}",
                     f"{r['exit_debt_kj']:.4f}",
                     f"{r['exit_debt_s']:.3f}",
+                    f"{r['stopped_s']:.2f}",
                 ]
             )
         )

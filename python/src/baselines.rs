@@ -115,5 +115,6 @@ fn row<'py>(py: Python<'py>, r: &Run) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("exit_speed_kph", m.exit_speed * 3.6)?;
     d.set_item("exit_debt_kj", m.exit_debt.energy_kj)?;
     d.set_item("exit_debt_s", m.exit_debt.seconds)?;
+    d.set_item("stopped_s", m.stopped_s)?;
     Ok(d)
 }

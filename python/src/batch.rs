@@ -18,17 +18,19 @@ use crate::{py_err, py_err_at};
 /// The info columns, in the order of each row of the info buffer, with the kind Python
 /// gives them: `f` float, `i` integer, `b` bool. Reward terms are unweighted (the reward is
 /// their weighted total); the run's measures are the run so far.
-pub const INFO_KEYS: [(&str, &str); 27] = [
+pub const INFO_KEYS: [(&str, &str); 29] = [
     ("reward_velocity", "f"),
     ("reward_energy", "f"),
     ("reward_time", "f"),
     ("reward_lanechange", "f"),
     ("reward_danger", "f"),
     ("reward_gp", "f"),
+    ("reward_hold", "f"),
     ("energy_kj", "f"),
     ("energy_regen_kj", "f"),
     ("travel_time_s", "f"),
     ("stops", "i"),
+    ("stopped_s", "f"),
     ("lane_changes", "i"),
     ("collisions", "i"),
     ("red_light_entries", "i"),
@@ -162,6 +164,7 @@ impl Slot {
             t.lanechange,
             t.danger,
             t.gp,
+            t.hold,
         ]);
         self.info[RUN].copy_from_slice(&run_values(&i.metrics));
         let decision = [
@@ -178,21 +181,22 @@ impl Slot {
 }
 
 /// Where the run's measures and the entry sit in an info row (see [`INFO_KEYS`]).
-const RUN: std::ops::Range<usize> = 6..17;
-const ENTRY: std::ops::Range<usize> = 24..27;
+const RUN: std::ops::Range<usize> = 7..19;
+const ENTRY: std::ops::Range<usize> = 26..29;
 
 fn flag(b: bool) -> f64 {
     f64::from(u8::from(b))
 }
 
-/// The run's measures in info order: energy (truncated, regen), travel time, stops, lane
-/// changes, collisions, red-light entries, completed, exit speed and exit debt.
-fn run_values(m: &RunMetrics) -> [f64; 11] {
+/// The run's measures in info order: energy (truncated, regen), travel time, stops, seconds
+/// stood, lane changes, collisions, red-light entries, completed, exit speed and exit debt.
+fn run_values(m: &RunMetrics) -> [f64; 12] {
     [
         m.energy_kj,
         m.energy_regen_kj,
         m.travel_time_s,
         f64::from(m.stops),
+        m.stopped_s,
         f64::from(m.lane_changes),
         f64::from(m.collisions),
         f64::from(m.red_light_violations),

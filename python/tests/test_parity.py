@@ -50,6 +50,7 @@ def test_a_baseline_driven_through_python_gives_ecodrive_evals_metrics(eval_csv,
                 "entry_delay_s": start["entry_delay_s"],
                 "exit_speed_kph": info["exit_speed_kph"],
                 "exit_debt_kj": info["exit_debt_kj"], "exit_debt_s": info["exit_debt_s"],
+                "stopped_s": info["stopped_s"],
             }
             ours = rows_of(ecodrive.runs_csv([row]))[0]
             assert ours == expected[(baseline, scenario, str(seed))]

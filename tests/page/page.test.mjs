@@ -112,18 +112,20 @@ test('C30S20 at top speed ends with a results table of finite numbers, no consol
     const labels = rows.map((r) => r[0]);
     assert.deepEqual(labels, shipped ? ['HRL', 'Graph (GBTPA)', 'IDM'] : ['Graph (GBTPA)', 'IDM']);
     for (const r of rows) {
-      // Energy, energy regen, travel time, stops, lane changes, exit speed, energy to the limit.
-      for (const k of [1, 3, 5, 7, 8, 9, 10]) {
+      // Energy, energy regen, travel time, stops, seconds stood, lane changes, exit speed,
+      // energy to the limit.
+      for (const k of [1, 3, 5, 7, 8, 9, 10, 11]) {
         assert.ok(Number.isFinite(Number(r[k])) && r[k] !== '', `${r[0]} column ${k}: ${r[k]}`);
       }
       assert.ok(Number(r[5]) > 20 && Number(r[5]) < 300, `${r[0]} travel time ${r[5]}`);
-      assert.ok(Number(r[9]) <= 50 && Number(r[10]) >= Number(r[1]), `${r[0]} exit ${r[9]}, ${r[10]} kJ`);
-      assert.match(r[12], /^completed$/, `${r[0]} outcome`);
+      assert.ok(Number(r[8]) < Number(r[5]), `${r[0]} stood ${r[8]} s of ${r[5]}`);
+      assert.ok(Number(r[10]) <= 50 && Number(r[11]) >= Number(r[1]), `${r[0]} exit ${r[10]}, ${r[11]} kJ`);
+      assert.match(r[13], /^completed$/, `${r[0]} outcome`);
     }
     // Every row but IDM's shows its improvement vs IDM.
     for (const r of rows.filter((r) => r[0] !== 'IDM')) {
       assert.match(r[2], /^[+-]\d+\.\d%$/);
-      assert.match(r[11], /^[+-]\d+\.\d%$/);
+      assert.match(r[12], /^[+-]\d+\.\d%$/);
     }
 
     // The results say which run they are.

@@ -115,6 +115,8 @@ struct MetricsRow {
     energy_regen_kj: f64,
     travel_time_s: f64,
     stops: u32,
+    /// Seconds stood still.
+    stopped_s: f64,
     lane_changes: u32,
     collisions: u32,
     red_light_violations: u32,
@@ -478,6 +480,7 @@ impl Session {
                     energy_regen_kj: m.energy_regen_kj,
                     travel_time_s: m.travel_time_s,
                     stops: m.stops,
+                    stopped_s: m.stopped_s,
                     lane_changes: m.lane_changes,
                     collisions: m.collisions,
                     red_light_violations: m.red_light_violations,

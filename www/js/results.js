@@ -30,6 +30,7 @@ export function showResults(rows, runs, what) {
       { text: r.travelTimeS.toFixed(2) },
       idm && r !== idm ? pct(idm.travelTimeS, r.travelTimeS) : { text: '' },
       { text: String(r.stops) },
+      { text: r.stoppedS.toFixed(1) },
       { text: String(r.laneChanges) },
       { text: r.exitSpeedKph.toFixed(1) },
       { text: toLimit(r).toFixed(1) },

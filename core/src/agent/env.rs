@@ -97,6 +97,7 @@ impl EnvConfig {
             ("lanechange", self.weights.lanechange),
             ("danger", self.weights.danger),
             ("gp", self.weights.gp),
+            ("hold", self.weights.hold),
         ] {
             if !w.is_finite() {
                 return Err(Error::range(format!("env.weights.{name}"), w, "finite"));
@@ -407,6 +408,7 @@ impl Env {
             },
             seconds: physics_steps as f64 * DT,
             since_entry: run.steps as f64 * DT,
+            held_s: f64::from(mode_steps[Mode::StopInRed.index()]) * DT,
             lane_change_started,
             overridden,
             collided,

@@ -39,6 +39,11 @@ pub struct RewardWeights {
     /// shortfall v / v_limit - 1 <= 0, whose sum over a trip is -(T - L / v_limit) / tau
     /// for a trip of T s over L m in decisions of tau s: a price on travel time alone.
     pub velocity_offset: f64,
+    /// A price on each second the stop-in-red rule holds the ego (an addition; 0, the
+    /// default, is the paper's reward). The rule brakes the ego to the line and holds it
+    /// through the red: its seconds are the price of arriving at a red, charged when they
+    /// are spent, on top of what the other terms already charge for them.
+    pub hold: f64,
 }
 
 /// When the energy term charges the exit debt ([`RewardWeights::debt_charge`]).
@@ -82,6 +87,7 @@ impl Default for RewardWeights {
             exit_debt: 0.0,
             debt_charge: DebtCharge::Exit,
             velocity_offset: 0.0,
+            hold: 0.0,
         }
     }
 }
@@ -144,6 +150,8 @@ pub struct DecisionOutcome {
     pub seconds: f64,
     /// Seconds since the ego's entry.
     pub since_entry: f64,
+    /// Seconds of the decision the stop-in-red rule drove.
+    pub held_s: f64,
     /// A lane change started during the decision.
     pub lane_change_started: bool,
     /// A safety rule overrode the policy's action.
@@ -151,7 +159,7 @@ pub struct DecisionOutcome {
     pub collided: bool,
 }
 
-/// The six terms (unweighted) and the weighted total.
+/// The six terms and the hold price (unweighted), and the weighted total.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct RewardTerms {
     pub velocity: f64,
@@ -160,6 +168,8 @@ pub struct RewardTerms {
     pub lanechange: f64,
     pub danger: f64,
     pub gp: f64,
+    /// -seconds held by the stop-in-red rule ([`RewardWeights::hold`]).
+    pub hold: f64,
     pub total: f64,
 }
 
@@ -214,6 +224,7 @@ pub fn lstr(o: &DecisionOutcome, w: &RewardWeights) -> RewardTerms {
             0.0
         },
         gp: r_gp(o.phase, o.v, o.remaining, o.d_r, o.a),
+        hold: -o.held_s,
         total: 0.0,
     };
     t.total = w.velocity * t.velocity
@@ -221,7 +232,8 @@ pub fn lstr(o: &DecisionOutcome, w: &RewardWeights) -> RewardTerms {
         + w.time * t.time
         + w.lanechange * t.lanechange
         + w.danger * t.danger
-        + w.gp * t.gp;
+        + w.gp * t.gp
+        + w.hold * t.hold;
     t
 }
 
@@ -303,6 +315,7 @@ mod tests {
             exit_debt_j: 0.0,
             seconds: 0.08,
             since_entry: 12.0,
+            held_s: 0.0,
             lane_change_started: false,
             overridden: false,
             collided: false,
@@ -377,6 +390,26 @@ mod tests {
             ..outcome()
         };
         assert_eq!(lstr(&at_limit, &w).velocity, 0.0);
+    }
+
+    #[test]
+    fn the_hold_price_charges_the_seconds_the_stop_in_red_rule_drove_and_is_off_by_default() {
+        let held = DecisionOutcome {
+            held_s: 0.2,
+            ..outcome()
+        };
+        let paper = RewardWeights::default();
+        let t = lstr(&held, &paper);
+        assert_eq!(t.hold, -0.2);
+        assert_eq!(t.total, lstr(&outcome(), &paper).total);
+        let w: RewardWeights = "hold=4.8".parse().unwrap();
+        let priced = lstr(&held, &w);
+        assert!(
+            (t.total - priced.total - 0.96).abs() < 1e-12,
+            "{}",
+            priced.total
+        );
+        assert_eq!(lstr(&outcome(), &w).total, lstr(&outcome(), &paper).total);
     }
 
     #[test]

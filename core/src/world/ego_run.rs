@@ -43,6 +43,8 @@ pub struct EgoRun {
     pub distance: f64,
     pub stops: u32,
     stopped: bool,
+    /// Physics steps that ended with the ego standing (below [`STOPPED`]).
+    pub stopped_steps: u64,
     pub lane_changes: u32,
     pub collisions: u32,
     pub red_light_entries: u32,
@@ -68,6 +70,8 @@ pub struct RunMetrics {
     /// Entry to exit, s; the time driven so far when the run did not complete.
     pub travel_time_s: f64,
     pub stops: u32,
+    /// Seconds the ego stood still (below [`STOPPED`]): at a red, in a queue, waiting.
+    pub stopped_s: f64,
     pub lane_changes: u32,
     pub collisions: u32,
     pub red_light_violations: u32,
@@ -135,6 +139,7 @@ impl EgoRun {
             distance: 0.0,
             stops: 0,
             stopped: entry_speed < STOPPED,
+            stopped_steps: 0,
             lane_changes: 0,
             collisions: 0,
             red_light_entries: 0,
@@ -164,6 +169,7 @@ impl EgoRun {
             self.stops += 1;
         }
         self.stopped = now_stopped;
+        self.stopped_steps += u64::from(now_stopped);
         self.end_speed = v;
         if x0 < self.exit && x >= self.exit {
             let frac = (self.exit - x0) / (x - x0);
@@ -221,6 +227,7 @@ impl EgoRun {
             energy_regen_kj: self.energy_regen_j / 1000.0,
             travel_time_s: self.travel_time.unwrap_or(self.steps as f64 * DT),
             stops: self.stops,
+            stopped_s: self.stopped_steps as f64 * DT,
             lane_changes: self.lane_changes,
             collisions: self.collisions,
             red_light_violations: self.red_light_entries,

@@ -286,7 +286,7 @@ fn ego_collision_terminates_and_exit_completes() {
         m.completed && (m.travel_time_s - 550.0 / (50.0 / 3.6)).abs() < 0.01,
         "{m:?}"
     );
-    assert_eq!(m.red_light_violations, 1);
+    assert_eq!((m.red_light_violations, m.stops, m.stopped_s), (1, 0, 0.0));
     let expected_kj = 3.972 * m.travel_time_s;
     assert!(
         (m.energy_kj - expected_kj).abs() < 0.05 * expected_kj,
@@ -344,6 +344,12 @@ fn time_limit_truncates() {
     let run = w.ego_run().unwrap();
     assert!(run.truncated() && !run.terminated());
     assert_eq!(run.steps, 250);
+    // It never moved: every second was stood.
+    assert!(
+        (run.metrics().stopped_s - 5.0).abs() < 1e-9,
+        "{:?}",
+        run.metrics()
+    );
 }
 
 #[test]

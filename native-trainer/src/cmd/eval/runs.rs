@@ -382,14 +382,14 @@ impl Queue<'_> {
 pub const HEADER: &str = "policy,scenario,entry_s,speed_kph,seed,energy_kj,energy_regen_kj,\
                           travel_time_s,stops,lane_changes,collisions,red_light_violations,\
                           completed,sweep,demand_veh_h,entry_delay_s,exit_speed_kph,\
-                          exit_debt_kj,exit_debt_s";
+                          exit_debt_kj,exit_debt_s,stopped_s";
 
 /// One run's row of `runs.csv` (no newline). The scenario, seed, policy and demand are all
 /// `ecodrive simulate` needs to rerun it.
 pub fn row(r: &RunRecord) -> String {
     let (s, m) = (r.job.scenario, &r.metrics);
     format!(
-        "{},{},{},{},{},{:.4},{:.4},{:.3},{},{},{},{},{},{},{},{:.2},{:.3},{:.4},{:.3}",
+        "{},{},{},{},{},{:.4},{:.4},{:.3},{},{},{},{},{},{},{},{:.2},{:.3},{:.4},{:.3},{:.2}",
         r.policy,
         s,
         s.cycle_second,
@@ -409,7 +409,8 @@ pub fn row(r: &RunRecord) -> String {
         r.entry_delay_s,
         m.exit_speed * 3.6,
         m.exit_debt.energy_kj,
-        m.exit_debt.seconds
+        m.exit_debt.seconds,
+        m.stopped_s
     )
 }
 

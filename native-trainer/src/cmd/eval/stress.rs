@@ -218,6 +218,7 @@ mod tests {
             energy_regen_kj: 1.0,
             travel_time_s: 14.48,
             stops: 0,
+            stopped_s: 0.0,
             lane_changes: 0,
             collisions: 0,
             red_light_violations: 0,

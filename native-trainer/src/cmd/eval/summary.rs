@@ -80,6 +80,8 @@ pub struct Totals {
     pub collisions: u64,
     pub red_light_entries: u64,
     pub stops: u64,
+    /// Seconds stood still, summed over the runs.
+    pub stopped_s: f64,
     pub lane_changes: u64,
     pub sums: [f64; METRICS],
 }
@@ -114,6 +116,7 @@ pub fn totals(records: &[RunRecord]) -> Vec<Totals> {
         t.collisions += u64::from(m.collisions);
         t.red_light_entries += u64::from(m.red_light_violations);
         t.stops += u64::from(m.stops);
+        t.stopped_s += m.stopped_s;
         t.lane_changes += u64::from(m.lane_changes);
         for metric in Metric::ALL {
             t.sums[metric.index()] += metric.of(m);
@@ -244,6 +247,7 @@ mod tests {
                 energy_regen_kj: e / 2.0,
                 travel_time_s: t,
                 stops: 1,
+                stopped_s: 2.5,
                 lane_changes: 0,
                 collisions: 0,
                 red_light_violations: 0,
@@ -297,7 +301,7 @@ mod tests {
         assert!((t + 0.175).abs() < 1e-12, "{t}");
         assert_eq!(s.pairs(), [("graph", "idm")]);
         assert_eq!(s.totals[0].runs, 3);
-        assert_eq!(s.totals[1].stops, 3);
+        assert_eq!((s.totals[1].stops, s.totals[1].stopped_s), (3, 7.5));
     }
 
     #[test]

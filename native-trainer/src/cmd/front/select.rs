@@ -166,6 +166,7 @@ mod tests {
             energy_kj: energy,
             travel_time_s: time,
             stops: 0.0,
+            stopped_s: 0.0,
             exit_speed_kph: 0.0,
         }
     }

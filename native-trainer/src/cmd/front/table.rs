@@ -42,6 +42,8 @@ pub struct Point {
     pub energy_kj: f64,
     pub travel_time_s: f64,
     pub stops: f64,
+    /// Seconds stood still per run.
+    pub stopped_s: f64,
     pub exit_speed_kph: f64,
 }
 
@@ -101,6 +103,7 @@ impl Point {
             energy_kj: mean(&|m| measure.energy(m)),
             travel_time_s: mean(&|m| measure.time(m)),
             stops: mean(&|m| f64::from(m.stops)),
+            stopped_s: mean(&|m| m.stopped_s),
             exit_speed_kph: mean(&|m| m.exit_speed * 3.6),
         }
     }
@@ -159,14 +162,14 @@ pub fn csv(points: &[Point]) -> String {
     let oracle = oracle_curve(points);
     let mut out = String::from(
         "family,label,time_price_j_s,runs,completed,collisions,red_light_entries,energy_kj,\
-         travel_time_s,stops,exit_speed_kph,oracle_energy_at_time_kj,oracle_inside,\
+         travel_time_s,stops,stopped_s,exit_speed_kph,oracle_energy_at_time_kj,oracle_inside,\
          oracle_saving_share\n",
     );
     for p in points {
         let at = oracle_energy_at(&oracle, p.travel_time_s);
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{:.4},{:.3},{:.3},{:.3},{},{},{}",
+            "{},{},{},{},{},{},{},{:.4},{:.3},{:.3},{:.3},{:.3},{},{},{}",
             p.family.name(),
             p.label,
             p.price.map_or(String::new(), |x| x.to_string()),
@@ -177,6 +180,7 @@ pub fn csv(points: &[Point]) -> String {
             p.energy_kj,
             p.travel_time_s,
             p.stops,
+            p.stopped_s,
             p.exit_speed_kph,
             at.map_or(String::new(), |a| format!("{:.4}", a.0)),
             at.map_or(String::new(), |a| a.1.to_string()),
@@ -193,9 +197,9 @@ pub fn markdown(points: &[Point], runs_per_point: usize, measure: Measure) -> St
     let mut out = format!(
         "Energy and travel time {}.\n\n\
          | point | runs | completed | collisions | red-light entries | energy (kJ) | travel \
-         time (s) | stops/run | exit (km/h) | oracle at that time (kJ) | share of the \
+         time (s) | stops/run | stood (s/run) | exit (km/h) | oracle at that time (kJ) | share of the \
          oracle's saving |\n\
-         | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n",
+         | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n",
         measure.describe()
     );
     for p in points {
@@ -207,7 +211,7 @@ pub fn markdown(points: &[Point], runs_per_point: usize, measure: Measure) -> St
             share(idm, &oracle, p).map_or("-".to_string(), |s| format!("{:.0} %", 100.0 * s));
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {} | {:.1} | {:.2} | {:.2} | {:.1} | {at} | {share} |",
+            "| {} | {} | {} | {} | {} | {:.1} | {:.2} | {:.2} | {:.2} | {:.1} | {at} | {share} |",
             p.name(),
             p.runs,
             p.completed,
@@ -216,6 +220,7 @@ pub fn markdown(points: &[Point], runs_per_point: usize, measure: Measure) -> St
             p.energy_kj,
             p.travel_time_s,
             p.stops,
+            p.stopped_s,
             p.exit_speed_kph,
         );
     }
@@ -245,6 +250,7 @@ mod tests {
             energy_kj,
             travel_time_s,
             stops: 0.0,
+            stopped_s: 0.0,
             exit_speed_kph: 50.0,
         }
     }
