@@ -35,8 +35,8 @@ class IntersectionEnv(gym.Env):
             simulate --config`).
         demand: background arrivals, veh/h in every lane (one value) or per lane.
         reward_weights: LSTR weights by name (velocity, energy, time, lanechange, danger,
-            gp, and hold, the price of a second held by the stop-in-red rule); the
-            paper's for those not named (hold 0).
+            gp, hold, the price of a second held by the stop-in-red rule, and stand, of a
+            second stood still); the paper's for those not named (hold and stand 0).
         entry_speed_kph: the random entry speed's range (default (10, 50)).
 
     `reset(options=...)` takes `scenario` and `traffic_seed` for one episode and the ones

@@ -18,7 +18,7 @@ use crate::{py_err, py_err_at};
 /// The info columns, in the order of each row of the info buffer, with the kind Python
 /// gives them: `f` float, `i` integer, `b` bool. Reward terms are unweighted (the reward is
 /// their weighted total); the run's measures are the run so far.
-pub const INFO_KEYS: [(&str, &str); 29] = [
+pub const INFO_KEYS: [(&str, &str); 30] = [
     ("reward_velocity", "f"),
     ("reward_energy", "f"),
     ("reward_time", "f"),
@@ -26,6 +26,7 @@ pub const INFO_KEYS: [(&str, &str); 29] = [
     ("reward_danger", "f"),
     ("reward_gp", "f"),
     ("reward_hold", "f"),
+    ("reward_stand", "f"),
     ("energy_kj", "f"),
     ("energy_regen_kj", "f"),
     ("travel_time_s", "f"),
@@ -165,6 +166,7 @@ impl Slot {
             t.danger,
             t.gp,
             t.hold,
+            t.stand,
         ]);
         self.info[RUN].copy_from_slice(&run_values(&i.metrics));
         let decision = [
@@ -181,8 +183,8 @@ impl Slot {
 }
 
 /// Where the run's measures and the entry sit in an info row (see [`INFO_KEYS`]).
-const RUN: std::ops::Range<usize> = 7..19;
-const ENTRY: std::ops::Range<usize> = 26..29;
+const RUN: std::ops::Range<usize> = 8..20;
+const ENTRY: std::ops::Range<usize> = 27..30;
 
 fn flag(b: bool) -> f64 {
     f64::from(u8::from(b))

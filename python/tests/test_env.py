@@ -75,8 +75,8 @@ def test_info_has_every_reward_term_and_the_runs_measures():
     env.reset()
     _, reward, *_, info = env.step(5)
     assert set(INFO_KEYS) <= set(info)
-    terms = ["velocity", "energy", "time", "lanechange", "danger", "gp", "hold"]
-    weights = dict(zip(terms, [2.0, 0.1, 0.002, 3.0, 1.0, 0.1, 0.0]))
+    terms = ["velocity", "energy", "time", "lanechange", "danger", "gp", "hold", "stand"]
+    weights = dict(zip(terms, [2.0, 0.1, 0.002, 3.0, 1.0, 0.1, 0.0, 0.0]))
     assert reward == pytest.approx(sum(weights[t] * info[f"reward_{t}"] for t in terms))
     for key in ["energy_kj", "energy_regen_kj", "travel_time_s", "stops", "lane_changes",
                 "collisions", "red_light_entries", "traffic_seed", "speed", "action"]:

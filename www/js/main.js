@@ -175,6 +175,9 @@ function describePolicy(info) {
   if (info.reward.hold > 0) {
     changed.push(`a price of ${info.reward.hold} on each second held by the stop-in-red rule`);
   }
+  if (info.reward.stand > 0) {
+    changed.push(`a price of ${info.reward.stand} on each second stood still`);
+  }
   const reward = changed.length ? `reward: ${changed.join(', ')}` : "the paper's reward";
   const steps = info.steps.toLocaleString('en');
   return `Trained policy loaded: ${describeNetworks(info)}${info.preset} preset, ${steps} decisions of ${decisionSeconds(info)}, ${reward}${describeLearning(info.learning, info.ensemble)}${info.recipe ? `; built from ${info.recipe}` : ''}.`;

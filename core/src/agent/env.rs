@@ -98,6 +98,7 @@ impl EnvConfig {
             ("danger", self.weights.danger),
             ("gp", self.weights.gp),
             ("hold", self.weights.hold),
+            ("stand", self.weights.stand),
         ] {
             if !w.is_finite() {
                 return Err(Error::range(format!("env.weights.{name}"), w, "finite"));
@@ -409,6 +410,7 @@ impl Env {
             seconds: physics_steps as f64 * DT,
             since_entry: run.steps as f64 * DT,
             held_s: f64::from(mode_steps[Mode::StopInRed.index()]) * DT,
+            stood_s: (run.stopped_steps - run0.stopped_steps) as f64 * DT,
             lane_change_started,
             overridden,
             collided,

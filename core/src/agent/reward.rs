@@ -44,6 +44,10 @@ pub struct RewardWeights {
     /// through the red: its seconds are the price of arriving at a red, charged when they
     /// are spent, on top of what the other terms already charge for them.
     pub hold: f64,
+    /// A price on each second the ego stands still (below [`crate::world::STOPPED`]),
+    /// whoever drives (an addition; 0, the default, is the paper's reward): at a red, in a
+    /// queue, behind the rule's hold or its own.
+    pub stand: f64,
 }
 
 /// When the energy term charges the exit debt ([`RewardWeights::debt_charge`]).
@@ -88,6 +92,7 @@ impl Default for RewardWeights {
             debt_charge: DebtCharge::Exit,
             velocity_offset: 0.0,
             hold: 0.0,
+            stand: 0.0,
         }
     }
 }
@@ -152,6 +157,8 @@ pub struct DecisionOutcome {
     pub since_entry: f64,
     /// Seconds of the decision the stop-in-red rule drove.
     pub held_s: f64,
+    /// Seconds of the decision the ego stood still.
+    pub stood_s: f64,
     /// A lane change started during the decision.
     pub lane_change_started: bool,
     /// A safety rule overrode the policy's action.
@@ -159,7 +166,7 @@ pub struct DecisionOutcome {
     pub collided: bool,
 }
 
-/// The six terms and the hold price (unweighted), and the weighted total.
+/// The six terms and the two prices on waiting (unweighted), and the weighted total.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct RewardTerms {
     pub velocity: f64,
@@ -170,6 +177,8 @@ pub struct RewardTerms {
     pub gp: f64,
     /// -seconds held by the stop-in-red rule ([`RewardWeights::hold`]).
     pub hold: f64,
+    /// -seconds stood still ([`RewardWeights::stand`]).
+    pub stand: f64,
     pub total: f64,
 }
 
@@ -225,6 +234,7 @@ pub fn lstr(o: &DecisionOutcome, w: &RewardWeights) -> RewardTerms {
         },
         gp: r_gp(o.phase, o.v, o.remaining, o.d_r, o.a),
         hold: -o.held_s,
+        stand: -o.stood_s,
         total: 0.0,
     };
     t.total = w.velocity * t.velocity
@@ -233,7 +243,8 @@ pub fn lstr(o: &DecisionOutcome, w: &RewardWeights) -> RewardTerms {
         + w.lanechange * t.lanechange
         + w.danger * t.danger
         + w.gp * t.gp
-        + w.hold * t.hold;
+        + w.hold * t.hold
+        + w.stand * t.stand;
     t
 }
 
@@ -316,6 +327,7 @@ mod tests {
             seconds: 0.08,
             since_entry: 12.0,
             held_s: 0.0,
+            stood_s: 0.0,
             lane_change_started: false,
             overridden: false,
             collided: false,
@@ -393,7 +405,7 @@ mod tests {
     }
 
     #[test]
-    fn the_hold_price_charges_the_seconds_the_stop_in_red_rule_drove_and_is_off_by_default() {
+    fn the_prices_on_waiting_charge_their_seconds_and_are_off_by_default() {
         let held = DecisionOutcome {
             held_s: 0.2,
             ..outcome()
@@ -410,6 +422,15 @@ mod tests {
             priced.total
         );
         assert_eq!(lstr(&outcome(), &w).total, lstr(&outcome(), &paper).total);
+        let stood = DecisionOutcome {
+            stood_s: 0.12,
+            ..outcome()
+        };
+        assert_eq!(lstr(&stood, &paper).total, lstr(&outcome(), &paper).total);
+        let w: RewardWeights = "stand=10".parse().unwrap();
+        let t = lstr(&stood, &w);
+        assert_eq!((t.stand, t.hold), (-0.12, 0.0));
+        assert!((lstr(&outcome(), &w).total - t.total - 1.2).abs() < 1e-12);
     }
 
     #[test]

@@ -147,7 +147,7 @@ fn csv(rows: &[Row], gamma: f64) -> String {
     }
     let mut s = String::from(
         "decision,t_s,x_m,v_kph,lane,action,q_action,return,reward,\
-         term_velocity,term_energy,term_time,term_lanechange,term_danger,term_gp,term_hold",
+         term_velocity,term_energy,term_time,term_lanechange,term_danger,term_gp,term_hold,term_stand",
     );
     for a in 0..ACTION_COUNT {
         let _ = write!(s, ",q{a}");
@@ -157,7 +157,7 @@ fn csv(rows: &[Row], gamma: f64) -> String {
         let t = &r.terms;
         let _ = write!(
             s,
-            "{i},{:.2},{:.3},{:.3},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{i},{:.2},{:.3},{:.3},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.t,
             r.x,
             r.v * 3.6,
@@ -172,7 +172,8 @@ fn csv(rows: &[Row], gamma: f64) -> String {
             t.lanechange,
             t.danger,
             t.gp,
-            t.hold
+            t.hold,
+            t.stand
         );
         for q in r.q {
             let _ = write!(s, ",{q}");

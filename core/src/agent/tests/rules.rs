@@ -184,37 +184,41 @@ fn a_red_light_is_stopped_for_and_left_on_green() {
 }
 
 #[test]
-fn the_hold_term_counts_the_seconds_the_stop_in_red_rule_drove_and_its_weight_prices_them() {
-    let drive = |hold: f64| {
+fn the_waiting_terms_count_the_held_and_stood_seconds_and_their_weights_price_them() {
+    let drive = |hold: f64, stand: f64| {
         let mut cfg = quiet();
-        cfg.weights.hold = hold;
+        (cfg.weights.hold, cfg.weights.stand) = (hold, stand);
         run(
             &mut Env::new(cfg).unwrap(),
             "C0S50",
             FixedAction(Action::FULL_ACCEL),
         )
     };
-    let (free, priced) = (drive(0.0), drive(4.8));
+    let (free, priced) = (drive(0.0, 0.0), drive(4.8, 2.0));
     let held: u32 = free.iter().map(|s| s.info.steps_in(Mode::StopInRed)).sum();
     assert!(held > 100, "the ego waits out a red: {held} steps");
+    let sum = |f: fn(&RewardTerms) -> f64| free.iter().map(|s| f(&s.info.terms)).sum::<f64>();
+    assert!((sum(|t| t.hold) + f64::from(held) * crate::world::DT).abs() < 1e-9);
     // It stood at the line for part of the hold (the rest was braking to it).
     let stood = free.last().unwrap().info.metrics.stopped_s;
     assert!(
         stood > 1.0 && stood < f64::from(held) * crate::world::DT,
         "{stood} s"
     );
-    let terms: f64 = free.iter().map(|s| s.info.terms.hold).sum();
-    assert!((terms + f64::from(held) * crate::world::DT).abs() < 1e-9);
-    // The price changes the reward and nothing the ego does.
+    assert!((sum(|t| t.stand) + stood).abs() < 1e-9);
+    // The prices change the reward and nothing the ego does.
     assert_eq!(free.len(), priced.len());
     for (a, b) in free.iter().zip(&priced) {
         assert_eq!(a.info.metrics, b.info.metrics);
-        assert!((a.reward - b.reward - -4.8 * a.info.terms.hold).abs() < 1e-9);
+        let (h, s) = (a.info.terms.hold, a.info.terms.stand);
+        assert!((a.reward - b.reward + 4.8 * h + 2.0 * s).abs() < 1e-9);
     }
-    let mut bad = quiet();
-    bad.weights.hold = f64::NAN;
-    let err = Env::new(bad).unwrap_err().to_string();
-    assert!(err.contains("env.weights.hold"), "{err}");
+    let (mut nan, mut inf) = (quiet(), quiet());
+    (nan.weights.hold, inf.weights.stand) = (f64::NAN, f64::INFINITY);
+    for (bad, name) in [(nan, "env.weights.hold"), (inf, "env.weights.stand")] {
+        let err = Env::new(bad).unwrap_err().to_string();
+        assert!(err.contains(name), "{err}");
+    }
 }
 
 #[test]
