@@ -225,16 +225,16 @@ fn status(t: &Trainer) -> String {
         .take(10)
         .map(|j| j.ret)
         .collect();
+    // `-` before the learner's first journey (and in a run of demonstrations only).
     let ret = if recent.is_empty() {
-        f64::NAN
+        "-".into()
     } else {
-        recent.iter().sum::<f64>() / recent.len() as f64
+        format!("{:.1}", recent.iter().sum::<f64>() / recent.len() as f64)
     };
     format!(
-        "ep {} eps {:.3} ret(10) {:.1} loss {}",
+        "ep {} eps {:.3} ret(10) {ret} loss {}",
         t.episodes,
         t.cfg.epsilon(t.step),
-        ret,
         t.last_loss.map_or("-".into(), |l| format!("{l:.4}"))
     )
 }
