@@ -97,11 +97,15 @@ impl EnvConfig {
             ("lanechange", self.weights.lanechange),
             ("danger", self.weights.danger),
             ("gp", self.weights.gp),
-            ("hold", self.weights.hold),
-            ("stand", self.weights.stand),
         ] {
             if !w.is_finite() {
                 return Err(Error::range(format!("env.weights.{name}"), w, "finite"));
+            }
+        }
+        // Prices on waiting: a negative one would pay the agent to wait.
+        for (name, w) in [("hold", self.weights.hold), ("stand", self.weights.stand)] {
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(Error::range(format!("env.weights.{name}"), w, ">= 0"));
             }
         }
         let debt = self.weights.exit_debt;

@@ -213,9 +213,14 @@ fn the_waiting_terms_count_the_held_and_stood_seconds_and_their_weights_price_th
         let (h, s) = (a.info.terms.hold, a.info.terms.stand);
         assert!((a.reward - b.reward + 4.8 * h + 2.0 * s).abs() < 1e-9);
     }
-    let (mut nan, mut inf) = (quiet(), quiet());
+    let (mut nan, mut inf, mut paid) = (quiet(), quiet(), quiet());
     (nan.weights.hold, inf.weights.stand) = (f64::NAN, f64::INFINITY);
-    for (bad, name) in [(nan, "env.weights.hold"), (inf, "env.weights.stand")] {
+    paid.weights.stand = -1.0;
+    for (bad, name) in [
+        (nan, "env.weights.hold"),
+        (inf, "env.weights.stand"),
+        (paid, "env.weights.stand"),
+    ] {
         let err = Env::new(bad).unwrap_err().to_string();
         assert!(err.contains(name), "{err}");
     }
