@@ -244,7 +244,8 @@ impl PolicyWeights {
     /// `{ preset, steps, seed, commit, parameters, usesCamera, reward, learning, members,
     /// ensemble, recipe, averaged }` from the manifest (`reward`: `{ velocity, energy, time, lanechange,
     /// danger, gp, ... }`; `learning`: `{ gamma, n_step, demo, demo_driver, imitation,
-    /// queue_start }`, absent in early ones; `queue_start` since the seventeenth session;
+    /// queue_start, stop_rule }`, absent in early ones; `queue_start` since the seventeenth
+    /// session, `stop_rule` (`paper` or `arrival`) since the twenty-seventh;
     /// `members`: networks of an ensemble, 1 for one; `ensemble`: its members' `{ seed,
     /// steps, averaged, queue_start }`, or null; `recipe`: the ensemble recipe it was built
     /// from, or null; `averaged`: the snapshots' steps of a

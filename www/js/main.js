@@ -206,6 +206,7 @@ function describeLearning(l, ensemble) {
     parts.push(`${Math.round(l.demo * 100)}% of its training trips driven by ${who} as demonstrations${margin}`);
   }
   if (l.queue_start === false) parts.push('trained without the queue-start rule it now drives with');
+  if (l.stop_rule === 'arrival') parts.push('driving with the arrival stop-in-red rule (in red it lets through an ego that, holding its speed, reaches the line after green)');
   const without = ensemble?.filter((m) => m.queue_start === false).length ?? 0;
   if (without > 0) parts.push(`${without} of its ${ensemble.length} networks trained without the queue-start rule it now drives with`);
   return `; ${parts.join(', ')}`;

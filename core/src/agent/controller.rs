@@ -7,7 +7,7 @@
 //! physics step (50 Hz), so an emergency or a red light never waits for the next decision.
 
 use super::action::Action;
-use super::manager::{DecisionManager, Mode, rule_accel};
+use super::manager::{DecisionManager, Mode, StopRule, rule_accel};
 use super::safety::{self, CancelReason, Overrides, SafetyParams, TargetGaps};
 use crate::baselines::idm::follow_guard;
 use crate::ego::sensors::{Perception, RADAR_RANGE};
@@ -32,6 +32,8 @@ pub enum EventKind {
     LaneChangeCancelled { side: Side, reason: CancelReason },
     /// Braking of the learned policy late in yellow was replaced by holding the speed.
     YellowNoBrake,
+    /// Acceleration of the learned policy in red was cut to the red glide cap.
+    RedGlide,
 }
 
 /// The outcome of one physics step.
@@ -80,9 +82,25 @@ impl Controller {
         }
     }
 
+    /// The controller with this stop-in-red variant ([`DecisionManager::with_stop_rule`]).
+    pub fn with_stop_rule(self, rule: StopRule) -> Self {
+        Self {
+            manager: self.manager.with_stop_rule(rule),
+            ..self
+        }
+    }
+
+    /// The manager's rules (which of them run and how).
+    pub fn manager(&self) -> &DecisionManager {
+        &self.manager
+    }
+
     /// Forgets the episode (manager state, held action, events), keeping its rules.
     pub fn reset(&mut self) {
-        *self = Self::with_queue_start(self.manager.queue_rule());
+        *self = Self {
+            manager: self.manager.fresh(),
+            ..Self::default()
+        };
     }
 
     /// Starts a decision with the learned policy's action.
@@ -214,6 +232,9 @@ impl Controller {
         }
         if o.yellow_no_brake {
             push(EventKind::YellowNoBrake);
+        }
+        if o.red_glide {
+            push(EventKind::RedGlide);
         }
     }
 }

@@ -10,7 +10,7 @@ use super::action::Action;
 use super::controller::Event;
 use super::controller::StepDecision;
 use super::hybrid::Pilot;
-use super::manager::Mode;
+use super::manager::{Mode, StopRule};
 use super::obs::{Obs, Observer};
 use super::reward::{DebtCharge, DecisionOutcome, RewardTerms, RewardWeights, lstr};
 use super::safety::Overrides;
@@ -45,6 +45,9 @@ pub struct EnvConfig {
     /// runs in evaluation and on the page; off, training trips run as they did before the
     /// rule existed (the shipped policy was trained so).
     pub queue_start: bool,
+    /// The stop-in-red variant with `rules` on (the paper's by default); a network trained
+    /// under one drives under it in evaluation (its manifest records it).
+    pub stop_rule: StopRule,
 }
 
 impl Default for EnvConfig {
@@ -57,6 +60,7 @@ impl Default for EnvConfig {
             rules: true,
             demand_vph: None,
             queue_start: true,
+            stop_rule: StopRule::Paper,
         }
     }
 }
@@ -187,7 +191,9 @@ pub struct Env {
 impl Env {
     pub fn new(cfg: EnvConfig) -> Result<Self> {
         let valid = cfg.validate()?;
-        let pilot = Pilot::new(Observer::new(None, cfg.camera)).with_queue_start(cfg.queue_start);
+        let pilot = Pilot::new(Observer::new(None, cfg.camera))
+            .with_queue_start(cfg.queue_start)
+            .with_stop_rule(cfg.stop_rule);
         Ok(Self {
             cfg,
             valid,

@@ -5,7 +5,7 @@
 
 use super::action::Action;
 use super::controller::{Controller, Event, StepDecision};
-use super::manager::Mode;
+use super::manager::{Mode, StopRule};
 use super::obs::{Obs, Observer};
 use super::source::ActionSource;
 use crate::ego::sensors::{Perception, perceive};
@@ -33,7 +33,14 @@ impl Pilot {
 
     /// The pilot with the manager's queue start on or off (on in [`Pilot::new`]).
     pub fn with_queue_start(mut self, on: bool) -> Self {
-        self.controller = Controller::with_queue_start(on);
+        let rule = self.controller.manager().stop_rule();
+        self.controller = Controller::with_queue_start(on).with_stop_rule(rule);
+        self
+    }
+
+    /// The pilot with this stop-in-red variant (the paper's in [`Pilot::new`]).
+    pub fn with_stop_rule(mut self, rule: StopRule) -> Self {
+        self.controller = self.controller.with_stop_rule(rule);
         self
     }
 
@@ -124,8 +131,8 @@ impl<S: ActionSource> HybridAgent<S> {
         let observer = Observer::new(source.trained_scaling(), source.uses_camera())
             .deciding_every(source.trained_decision_every());
         Self {
+            pilot: Pilot::new(observer).with_stop_rule(source.trained_stop_rule()),
             source,
-            pilot: Pilot::new(observer),
             decisions: 0,
         }
     }
@@ -138,6 +145,11 @@ impl<S: ActionSource> HybridAgent<S> {
     /// Decisions made since the agent was built (the page times them).
     pub fn decisions(&self) -> u64 {
         self.decisions
+    }
+
+    /// The stop-in-red variant it drives with (its source's).
+    pub fn stop_rule(&self) -> StopRule {
+        self.pilot.controller().manager().stop_rule()
     }
 
     /// The learned action held now.

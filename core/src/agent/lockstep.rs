@@ -44,12 +44,13 @@ enum Unpicked {
 }
 
 impl<T> Run<T> {
-    fn new(tag: T, world: World, observer: &Observer) -> Self {
+    /// A run whose pilot starts as `pilot` (fresh, with the source's rules).
+    fn new(tag: T, world: World, pilot: &Pilot) -> Self {
         Self {
             tag,
             over: finished(&world),
             world,
-            pilot: Pilot::new(observer.clone()),
+            pilot: pilot.clone(),
             unpicked: None,
         }
     }
@@ -140,6 +141,7 @@ pub fn run_lockstep_fed<S: BatchSource, T, E: From<Error>>(
 ) -> std::result::Result<(), E> {
     let observer = Observer::new(source.trained_scaling(), source.uses_camera())
         .deciding_every(source.trained_decision_every());
+    let pilot = Pilot::new(observer).with_stop_rule(source.trained_stop_rule());
     let width = width.max(1);
     let trained_every = source.trained_decision_every();
     let mut runs: Vec<Run<T>> = Vec::with_capacity(width);
@@ -167,7 +169,7 @@ pub fn run_lockstep_fed<S: BatchSource, T, E: From<Error>>(
                 waiting = Some((tag, world));
                 break;
             }
-            let run = Run::new(tag, world, &observer);
+            let run = Run::new(tag, world, &pilot);
             if run.over {
                 ended(run.tag, run.world)?;
             } else {

@@ -5,6 +5,11 @@
 //! Every test here reads only the ego's [`Perception`], so the manager is a pure state
 //! machine over what the ego senses; its memory is whether start-in-green or queue start is
 //! running (each is entered on an event and held until released).
+//!
+//! Stop-in-red comes in two variants ([`StopRule`]): the paper's, and one that lets through
+//! an ego whose arrival at its current speed falls after green (GBTPA's glide).
+
+use serde::{Deserialize, Serialize};
 
 use crate::baselines::idm::{emergency, idm_accel};
 use crate::ego::sensors::Perception;
@@ -29,6 +34,33 @@ pub const QUEUE_GAP: f64 = 6.0;
 /// ...and while it is still within this, m: an ego standing behind a queue, not one that
 /// stopped on its own with a car somewhere ahead.
 pub const QUEUE_REACH: f64 = 12.0;
+
+/// [`StopRule::Arrival`] lets an ego through in red when, at its current speed, it reaches
+/// the stop line at least this far short of it when green starts, m.
+pub const ARRIVAL_MARGIN: f64 = 5.0;
+
+/// Which egos stop-in-red takes over in red (in yellow both are the paper's).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StopRule {
+    /// The paper's W_SiR: anywhere in the trigger area, however soon green comes.
+    #[default]
+    Paper,
+    /// In red, only an ego that would reach the line before green plus [`ARRIVAL_MARGIN`]
+    /// at its current speed; the one let through may not speed up into an earlier arrival
+    /// ([`crate::agent::safety::red_glide_cap`]). GBTPA's C0S40 glide spends 2 s of red in
+    /// the trigger area and crosses 1 s after green: the paper's rule brakes it to a stop.
+    Arrival,
+}
+
+impl StopRule {
+    pub fn name(self) -> &'static str {
+        match self {
+            StopRule::Paper => "paper",
+            StopRule::Arrival => "arrival",
+        }
+    }
+}
 
 /// Which driver has the ego during one physics step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -84,13 +116,27 @@ pub fn clears_before_red(p: &Perception) -> bool {
     }
 }
 
+/// How far short of the stop line the ego is when green starts, if it holds its speed
+/// through the rest of the red, m; None outside red.
+pub fn red_slack(p: &Perception) -> Option<f64> {
+    (p.phase == Phase::Red).then_some(p.d_r - p.v * p.remaining)
+}
+
+/// True when the ego, holding its speed, reaches the line after green with
+/// [`ARRIVAL_MARGIN`] to spare: the egos [`StopRule::Arrival`] lets through.
+pub fn arrives_after_green(p: &Perception) -> bool {
+    red_slack(p).is_some_and(|slack| slack > ARRIVAL_MARGIN)
+}
+
 /// The Stop-in-Red warning: inside the trigger area (0 < d_r <= trigger distance), the phase
-/// yellow or red, and the line not reachable before red at the current speed.
-pub fn w_sir(p: &Perception) -> bool {
+/// yellow or red, and the line not reachable before red at the current speed; under
+/// [`StopRule::Arrival`], not for an ego that [`arrives_after_green`].
+pub fn w_sir(p: &Perception, rule: StopRule) -> bool {
     p.d_r > 0.0
         && p.d_r <= trigger_distance(p.v)
         && p.phase != Phase::Green
         && !clears_before_red(p)
+        && !(rule == StopRule::Arrival && arrives_after_green(p))
 }
 
 /// The queue-start trigger: the ego below [`QUEUE_EGO_SPEED`] before the line, its leader
@@ -104,12 +150,14 @@ pub fn leader_pulls_away(p: &Perception) -> bool {
         && p.radar.v_f >= QUEUE_LEADER_SPEED
 }
 
-/// The decision manager's memory, and whether rule (3b) runs at all.
+/// The decision manager's memory, whether rule (3b) runs at all, and which stop-in-red.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DecisionManager {
     /// Queue start is part of the agent; off only to train as the agents before it were
     /// trained (`queue_start=false` in a training config).
     queue_rule: bool,
+    /// A network trained under one stop rule drives under it (its manifest says which).
+    stop_rule: StopRule,
     start_in_green: bool,
     queue_start: bool,
     last_phase: Option<Phase>,
@@ -130,15 +178,30 @@ impl DecisionManager {
     pub fn with_queue_start(on: bool) -> Self {
         Self {
             queue_rule: on,
+            stop_rule: StopRule::Paper,
             start_in_green: false,
             queue_start: false,
             last_phase: None,
         }
     }
 
+    /// The manager with this stop-in-red variant (the paper's in [`DecisionManager::new`]).
+    pub fn with_stop_rule(self, stop_rule: StopRule) -> Self {
+        Self { stop_rule, ..self }
+    }
+
+    /// The same rules with no memory of an episode.
+    pub fn fresh(&self) -> Self {
+        Self::with_queue_start(self.queue_rule).with_stop_rule(self.stop_rule)
+    }
+
     /// Whether queue start runs.
     pub fn queue_rule(&self) -> bool {
         self.queue_rule
+    }
+
+    pub fn stop_rule(&self) -> StopRule {
+        self.stop_rule
     }
 
     /// The mode for this physics step. Call it once per physics step, in order: the
@@ -166,7 +229,7 @@ impl DecisionManager {
         }
         if emergency(p, eb_decel) {
             Mode::Emergency
-        } else if w_sir(p) {
+        } else if w_sir(p, self.stop_rule) {
             Mode::StopInRed
         } else if self.start_in_green {
             Mode::StartInGreen
@@ -239,7 +302,7 @@ pub(crate) mod tests {
         // v = 10: threshold 100 / 10 + 2 = 12 m.
         let mut p = perception(Phase::Red, 30.0, 20.0, 10.0);
         p.radar.d_f = 11.9;
-        assert!(w_sir(&p));
+        assert!(w_sir(&p, StopRule::Paper));
         assert_eq!(m.mode(&p, 5.0), Mode::Emergency);
         p.radar.d_f = 12.0;
         assert_eq!(m.mode(&p, 5.0), Mode::StopInRed);
@@ -263,6 +326,34 @@ pub(crate) mod tests {
         let yellow = |d_r| perception(Phase::Yellow, 2.0, d_r, 10.0);
         assert_eq!(m.mode(&yellow(20.0), 5.0), Mode::Learned);
         assert_eq!(m.mode(&yellow(25.0), 5.0), Mode::StopInRed);
+    }
+
+    #[test]
+    fn the_arrival_rule_lets_through_an_ego_that_reaches_the_line_after_green() {
+        let mut paper = DecisionManager::new();
+        let mut arrival = DecisionManager::new().with_stop_rule(StopRule::Arrival);
+        // 10 m/s with 2 s of red left: 20 m covered by green; the trigger area is 35 m.
+        let red = |d_r| perception(Phase::Red, 2.0, d_r, 10.0);
+        assert_eq!(red_slack(&red(30.0)), Some(10.0));
+        assert_eq!(paper.mode(&red(30.0), 5.0), Mode::StopInRed);
+        assert_eq!(arrival.mode(&red(30.0), 5.0), Mode::Learned);
+        // 5 m short at green is the margin itself: not enough.
+        assert_eq!(arrival.mode(&red(25.0), 5.0), Mode::StopInRed);
+        assert_eq!(arrival.mode(&red(25.1), 5.0), Mode::Learned);
+        // Long before green every ego in the area is stopped, as by the paper's rule.
+        let early = perception(Phase::Red, 30.0, 30.0, 10.0);
+        assert_eq!(arrival.mode(&early, 5.0), Mode::StopInRed);
+        // An ego standing far back is left to the policy; one at the line is not.
+        let standing = |d_r| perception(Phase::Red, 30.0, d_r, 0.0);
+        assert_eq!(arrival.mode(&standing(8.0), 5.0), Mode::Learned);
+        assert_eq!(paper.mode(&standing(8.0), 5.0), Mode::StopInRed);
+        assert_eq!(arrival.mode(&standing(4.0), 5.0), Mode::StopInRed);
+        // Yellow is the paper's under both.
+        let yellow = perception(Phase::Yellow, 2.0, 25.0, 10.0);
+        assert_eq!(arrival.mode(&yellow, 5.0), Mode::StopInRed);
+        assert_eq!(red_slack(&yellow), None);
+        // The rule survives the episode's reset.
+        assert_eq!(arrival.fresh().stop_rule(), StopRule::Arrival);
     }
 
     #[test]

@@ -16,10 +16,13 @@
 //!   red would then carry it over the line on red. With it, W_SiR (which takes over only
 //!   where the line is not reachable, always inside the trigger area) and this guard between
 //!   them leave no yellow state from which a red entry follows (see docs/agent.md).
+//! - Red glide cap: in red inside the trigger area, where only [`super::manager::StopRule::
+//!   Arrival`] lets the learned policy drive, its acceleration is capped so that it still
+//!   reaches the line after green ([`red_glide_cap`]).
 
-use super::manager::trigger_distance;
+use super::manager::{ARRIVAL_MARGIN, red_slack, trigger_distance};
 use crate::ego::sensors::{Perception, forward_warning_distance};
-use crate::world::{EgoCommand, Phase, Side};
+use crate::world::{DT, EgoCommand, Phase, Side};
 
 /// Slack on the stopping distance in the yellow guard, m. It exceeds what one physics step
 /// can change the stopping margin by (at most 2 v dt, 0.56 m at the speed limit), so the
@@ -73,11 +76,13 @@ pub struct Overrides {
     pub lane_change: Option<(Side, CancelReason)>,
     /// Braking in yellow was replaced by holding the speed.
     pub yellow_no_brake: bool,
+    /// Accelerating in red was cut to [`red_glide_cap`].
+    pub red_glide: bool,
 }
 
 impl Overrides {
     pub fn any(&self) -> bool {
-        self.forward_brake || self.lane_change.is_some() || self.yellow_no_brake
+        self.forward_brake || self.lane_change.is_some() || self.yellow_no_brake || self.red_glide
     }
 }
 
@@ -102,6 +107,20 @@ pub fn must_go(p: &Perception, max_accel: f64) -> bool {
         && p.d_r > 0.0
         && p.d_r <= p.v * p.remaining
         && p.v * p.v / (2.0 * max_accel) + YELLOW_MARGIN > p.d_r
+}
+
+/// The most the learned policy may accelerate in this physics step, in red inside the
+/// trigger area, m/s^2; None elsewhere. A step at acceleration a cuts the ego's
+/// [`red_slack`] by a dt (remaining - dt/2) (the world integrates at constant a), so the cap
+/// spends half the slack beyond [`ARRIVAL_MARGIN`]: an ego let through with more than the
+/// margin keeps more than the margin and never reaches the line in red.
+pub fn red_glide_cap(p: &Perception) -> Option<f64> {
+    let slack = red_slack(p)?;
+    (p.d_r > 0.0 && p.d_r <= trigger_distance(p.v)).then(|| {
+        let spare = (slack - ARRIVAL_MARGIN).max(0.0);
+        // In red `remaining` is at least one step, so the divisor is at least dt^2.
+        spare / (2.0 * DT * (p.remaining - DT / 2.0).max(DT / 2.0))
+    })
 }
 
 /// Why a lane change toward `side` may not start now, if it may not. `target` describes the
@@ -131,9 +150,10 @@ pub fn lane_change_blocked(
     }
 }
 
-/// Algorithm 1 (and the yellow guard) on `cmd`, with `target` the gaps in the lane a
-/// requested change would enter. The yellow guard applies to the learned policy's own
-/// command only (`learned`); the rules' IDM never brakes into the dilemma.
+/// Algorithm 1 (and the yellow guard and red glide cap) on `cmd`, with `target` the gaps in
+/// the lane a requested change would enter. The yellow guard and the cap apply to the
+/// learned policy's own command only (`learned`); the rules' IDM never brakes into the
+/// dilemma and never drives in red toward an arrival before green.
 /// An override is reported only when it changes what the ego does: w_f on an ego standing
 /// still with a non-positive command leaves it standing either way.
 pub fn apply(
@@ -147,6 +167,14 @@ pub fn apply(
     if learned && !cmd.emergency && cmd.accel < 0.0 && must_go(p, params.max_accel) {
         cmd.accel = 0.0;
         out.yellow_no_brake = true;
+    }
+    if learned
+        && !cmd.emergency
+        && let Some(cap) = red_glide_cap(p)
+        && cmd.accel > cap
+    {
+        cmd.accel = cap;
+        out.red_glide = true;
     }
     if p.warnings.w_f && !cmd.emergency {
         out.forward_brake = !(p.v <= 0.0 && cmd.accel <= 0.0);
@@ -345,5 +373,40 @@ mod tests {
         // Not reachable before red: stop-in-red's case, not this guard's.
         assert!(!must_go(&perception(Phase::Yellow, 1.0, 15.0, 10.0), 3.0));
         assert!(!must_go(&perception(Phase::Green, 2.0, 15.0, 10.0), 3.0));
+    }
+
+    #[test]
+    fn in_red_the_learned_policy_may_not_speed_up_into_an_arrival_before_green() {
+        // 10 m/s, 2 s of red, 25.05 m out: 5.05 m short at green, 5 cm beyond the margin.
+        let p = perception(Phase::Red, 2.0, 25.05, 10.0);
+        let cap = red_glide_cap(&p).unwrap();
+        assert!(
+            (cap - 0.05 / (2.0 * DT * (2.0 - DT / 2.0))).abs() < 1e-9,
+            "{cap}"
+        );
+        let (cmd, o) = apply(accel(3.0), &p, &PARAMS, true, &OPEN);
+        assert_eq!((cmd.accel, o.red_glide, o.any()), (cap, true, true));
+        // With room to spare a step at full throttle spends little of it.
+        let roomy = perception(Phase::Red, 2.0, 30.0, 10.0);
+        assert!(!apply(accel(3.0), &roomy, &PARAMS, true, &OPEN).1.any());
+        // Holding the speed or braking is left alone, and so are the rules' commands.
+        assert!(!apply(accel(0.0), &p, &PARAMS, true, &OPEN).1.any());
+        assert!(!apply(accel(-2.0), &p, &PARAMS, true, &OPEN).1.any());
+        assert!(!apply(accel(3.0), &p, &PARAMS, false, &OPEN).1.any());
+        // Outside the trigger area (35 m at 10 m/s), outside red, or past the line: no cap.
+        assert_eq!(
+            red_glide_cap(&perception(Phase::Red, 2.0, 36.0, 10.0)),
+            None
+        );
+        assert_eq!(
+            red_glide_cap(&perception(Phase::Yellow, 2.0, 30.0, 10.0)),
+            None
+        );
+        assert_eq!(red_glide_cap(&perception(Phase::Red, 2.0, 0.0, 10.0)), None);
+        // With no slack beyond the margin the ego may only hold its speed.
+        assert_eq!(
+            red_glide_cap(&perception(Phase::Red, 2.0, 24.0, 10.0)),
+            Some(0.0)
+        );
     }
 }

@@ -6,6 +6,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::action::{ACTION_COUNT, Action};
+use super::manager::StopRule;
 use super::obs::Obs;
 use crate::ego::sensors::ObsScaling;
 use crate::error::Result;
@@ -31,6 +32,11 @@ pub trait ActionSource {
     fn trained_decision_every(&self) -> Option<u64> {
         None
     }
+
+    /// The stop-in-red variant the source was trained under, which the agent drives with.
+    fn trained_stop_rule(&self) -> StopRule {
+        StopRule::Paper
+    }
 }
 
 /// Picks the learned actions of many agents at once: the evaluation steps many runs in
@@ -53,6 +59,11 @@ pub trait BatchSource {
     /// As [`ActionSource::trained_decision_every`].
     fn trained_decision_every(&self) -> Option<u64> {
         None
+    }
+
+    /// As [`ActionSource::trained_stop_rule`].
+    fn trained_stop_rule(&self) -> StopRule {
+        StopRule::Paper
     }
 }
 

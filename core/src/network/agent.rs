@@ -9,6 +9,7 @@ use super::model::QNetwork;
 use super::weights::Weights;
 use crate::agent::action::{ACTION_COUNT, Action};
 use crate::agent::hybrid::HybridAgent;
+use crate::agent::manager::StopRule;
 use crate::agent::obs::{Obs, STACK};
 use crate::agent::source::{ActionSource, BatchSource};
 use crate::config::WorldConfig;
@@ -74,6 +75,8 @@ pub struct NetworkSource {
     scaling: Option<ObsScaling>,
     /// The decision period it was trained at (None: the world's).
     every: Option<u64>,
+    /// The stop-in-red variant it was trained under.
+    stop_rule: StopRule,
 }
 
 impl NetworkSource {
@@ -82,6 +85,7 @@ impl NetworkSource {
             net,
             scaling: None,
             every: None,
+            stop_rule: StopRule::Paper,
         }
     }
 }
@@ -113,6 +117,10 @@ impl ActionSource for NetworkSource {
     fn trained_decision_every(&self) -> Option<u64> {
         self.every
     }
+
+    fn trained_stop_rule(&self) -> StopRule {
+        self.stop_rule
+    }
 }
 
 /// Greedy actions of a Q-network for many observations at once, each the action
@@ -122,6 +130,7 @@ pub struct BatchNetworkSource {
     net: BatchNet,
     scaling: ObsScaling,
     every: u64,
+    stop_rule: StopRule,
 }
 
 impl BatchSource for BatchNetworkSource {
@@ -140,6 +149,10 @@ impl BatchSource for BatchNetworkSource {
     fn trained_decision_every(&self) -> Option<u64> {
         Some(self.every)
     }
+
+    fn trained_stop_rule(&self) -> StopRule {
+        self.stop_rule
+    }
 }
 
 impl Weights {
@@ -157,6 +170,7 @@ impl Weights {
         Ok(HybridAgent::new(NetworkSource {
             scaling: Some(self.scaling_for(world)?),
             every: Some(self.manifest.decision_every),
+            stop_rule: self.manifest.stop_rule(),
             ..NetworkSource::new(self.batch.clone())
         }))
     }
@@ -167,6 +181,7 @@ impl Weights {
             net: self.batch.clone(),
             scaling: self.scaling_for(world)?,
             every: self.manifest.decision_every,
+            stop_rule: self.manifest.stop_rule(),
         })
     }
 }

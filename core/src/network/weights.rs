@@ -12,6 +12,7 @@ use super::config::NetConfig;
 use super::model::QNetwork;
 use crate::agent::RewardWeights;
 use crate::agent::action::ACTION_COUNT;
+use crate::agent::manager::StopRule;
 use crate::ego::sensors::{OBS_LEN, ObsScaling};
 use crate::error::{Error, Result};
 
@@ -98,6 +99,10 @@ pub struct Learning {
     /// earlier ones had no such rule).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub queue_start: Option<bool>,
+    /// The stop-in-red variant of its training trips, which it drives with (absent before
+    /// the twenty-seventh session: the paper's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stop_rule: Option<StopRule>,
 }
 
 fn paper_decision_every() -> u64 {
@@ -135,6 +140,14 @@ impl Manifest {
 
     pub fn to_json(&self) -> Result<String> {
         serde_json::to_string_pretty(self).map_err(|e| Error::Weights(e.to_string()))
+    }
+
+    /// The stop-in-red variant the network was trained under and drives with.
+    pub fn stop_rule(&self) -> StopRule {
+        self.learning
+            .as_ref()
+            .and_then(|l| l.stop_rule)
+            .unwrap_or_default()
     }
 
     /// The observation scaling the network was trained with.
@@ -317,10 +330,13 @@ mod tests {
                 demo_price: Some(6000.0),
                 imitation: 1.0,
                 queue_start: Some(false),
+                stop_rule: Some(StopRule::Arrival),
             }),
             ..Manifest::new("vector", cfg, &scaling(), 1234, 11, "abc")
         };
         let json = manifest.to_json().unwrap();
+        assert!(json.contains(r#""stop_rule": "arrival""#), "{json}");
+        assert_eq!(manifest.stop_rule(), StopRule::Arrival);
         let loaded = Weights::from_bytes(&json, &bytes, &dev).unwrap();
         assert_eq!(loaded.manifest, manifest);
         assert_eq!(loaded.manifest.reward.energy, 0.4);
@@ -331,14 +347,25 @@ mod tests {
         let early = Weights::from_bytes(&early.to_string(), &bytes, &dev).unwrap();
         assert_eq!(early.manifest.reward, RewardWeights::default());
         assert_eq!(early.manifest.learning, None);
+        assert_eq!(early.manifest.stop_rule(), StopRule::Paper);
         // One written before the training switch for queue start: not known.
         let mut unswitched: serde_json::Value = serde_json::from_str(&json).unwrap();
         unswitched["learning"]
             .as_object_mut()
             .unwrap()
             .remove("queue_start");
+        unswitched["learning"]
+            .as_object_mut()
+            .unwrap()
+            .remove("stop_rule");
         let unswitched = Weights::from_bytes(&unswitched.to_string(), &bytes, &dev).unwrap();
+        assert_eq!(unswitched.manifest.stop_rule(), StopRule::Paper);
         assert_eq!(unswitched.manifest.learning.unwrap().queue_start, None);
+        // A rule the project does not know is refused by name.
+        let mut unknown: serde_json::Value = serde_json::from_str(&json).unwrap();
+        unknown["learning"]["stop_rule"] = "never".into();
+        let err = Weights::from_bytes(&unknown.to_string(), &bytes, &dev).unwrap_err();
+        assert!(err.to_string().contains("never"), "{err}");
         let x = Tensor::arange(0f32, 2.0 * 4.0 * OBS_LEN as f32, &dev)
             .unwrap()
             .reshape((2, 4, OBS_LEN))
@@ -455,6 +482,50 @@ mod tests {
         m.decision_every = 0;
         let err = Manifest::from_json(&m.to_json().unwrap()).unwrap_err();
         assert!(err.to_string().contains("decision_every"), "{err}");
+    }
+
+    #[test]
+    fn a_network_drives_under_the_stop_rule_it_was_trained_under() {
+        use crate::agent::BatchSource;
+        use crate::agent::lockstep::run_lockstep;
+        use crate::world::World;
+        let (_, bytes, json) = travelling(Preset::Vector, 3);
+        let world_cfg = WorldConfig::default();
+        let paper = Weights::from_bytes(&json, &bytes, &Device::Cpu).unwrap();
+        assert_eq!(
+            paper.agent(&world_cfg).unwrap().stop_rule(),
+            StopRule::Paper
+        );
+        // As `ecodrive export` writes it.
+        let mut m: serde_json::Value = serde_json::from_str(&json).unwrap();
+        m["learning"] = serde_json::json!({
+            "gamma": 0.997, "n_step": 5, "demo": 0.25, "demo_driver": "graph",
+            "imitation": 1.0, "queue_start": true, "stop_rule": "arrival"
+        });
+        let weights = Weights::from_bytes(&m.to_string(), &bytes, &Device::Cpu).unwrap();
+        let mut agent = weights.agent(&world_cfg).unwrap();
+        assert_eq!(agent.stop_rule(), StopRule::Arrival);
+        let mut source = weights.batch_source(&world_cfg).unwrap();
+        assert_eq!(source.trained_stop_rule(), StopRule::Arrival);
+        // One agent and the lockstep runs drive alike under it, entry by entry.
+        let worlds: Vec<World> = (0..8u32)
+            .map(|k| {
+                let scenario = crate::Scenario::new(f64::from(8 * k), 40.0);
+                let mut rng =
+                    <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(k.into());
+                World::new(&world_cfg, Some(scenario.entry()), &mut rng).unwrap()
+            })
+            .collect();
+        let ends = run_lockstep(&mut source, worlds.clone(), |_| {}).unwrap();
+        for (mut w, end) in worlds.into_iter().zip(&ends) {
+            agent.reset();
+            while w.ego_run().is_none_or(|r| !r.done()) {
+                crate::policy::step_with(&mut w, &mut agent).unwrap();
+            }
+            let metrics = |w: &World| w.ego_run().unwrap().metrics();
+            assert_eq!(metrics(end), metrics(&w));
+            assert_eq!(metrics(&w).red_light_violations, 0);
+        }
     }
 
     /// Truncated or bit-flipped weights and manifests are errors (or, where a flip only

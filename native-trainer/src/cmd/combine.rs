@@ -263,10 +263,11 @@ fn write(out: &Path, manifest: &Manifest, tensors: &Tensors) -> Result<()> {
 }
 
 /// The learning settings with the training trips' queue start left out (members trained
-/// with and without it act in the same task).
+/// with and without it act in the same task), an unrecorded stop rule read as the paper's.
 fn task_learning(m: &Manifest) -> Option<Learning> {
     m.learning.clone().map(|l| Learning {
         queue_start: None,
+        stop_rule: Some(m.stop_rule()),
         ..l
     })
 }
@@ -281,6 +282,17 @@ fn check_alike(loaded: &[Loaded], same_run: bool) -> Result<()> {
         let m = &l.manifest;
         if m.ensemble.is_some() {
             bail!("{} is an ensemble already", l.dir.display());
+        }
+        // One agent drives every member's actions, so they must share its stop rule.
+        if m.stop_rule() != m0.stop_rule() {
+            bail!(
+                "{} was trained under the `{}` stop-in-red rule and {} under `{}`: the \
+                 networks of one policy share one",
+                l.dir.display(),
+                m.stop_rule().name(),
+                first.dir.display(),
+                m0.stop_rule().name()
+            );
         }
         if same_run && m.averaged.is_some() {
             bail!(
@@ -537,5 +549,36 @@ mod tests {
         missing.tensors.remove(&name);
         let err = average(&[a(), missing]).unwrap_err();
         assert!(err.to_string().contains("other tensors"), "{err}");
+    }
+
+    #[test]
+    fn networks_trained_under_other_stop_rules_are_refused_and_an_unrecorded_one_is_the_papers() {
+        use ecodrive_core::agent::manager::StopRule;
+        let learned = |seed, rule| {
+            let mut s = snapshot(Preset::Smoke, seed, seed, 100);
+            s.manifest.learning = Some(Learning {
+                gamma: 0.99,
+                n_step: 1,
+                demo: 0.0,
+                demo_driver: "graph".into(),
+                demo_price: None,
+                imitation: 0.0,
+                queue_start: Some(true),
+                stop_rule: rule,
+            });
+            s
+        };
+        let (paper, arrival) = (Some(StopRule::Paper), Some(StopRule::Arrival));
+        let err = ensemble(&[learned(1, paper), learned(2, arrival)]).unwrap_err();
+        assert!(
+            err.to_string().contains(
+                "s2 was trained under the `arrival` stop-in-red rule and s1 under `paper`"
+            ),
+            "{err}"
+        );
+        let (m, _) = ensemble(&[learned(1, None), learned(2, paper)]).unwrap();
+        assert_eq!(m.stop_rule(), StopRule::Paper);
+        let (m, _) = ensemble(&[learned(1, arrival), learned(2, arrival)]).unwrap();
+        assert_eq!(m.stop_rule(), StopRule::Arrival);
     }
 }

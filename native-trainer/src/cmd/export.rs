@@ -51,6 +51,7 @@ fn write(part: &PolicyPart, out: &Path) -> Result<()> {
             demo_price: part.cfg.demo_price,
             imitation: part.cfg.learn.imitation,
             queue_start: Some(part.cfg.queue_start),
+            stop_rule: Some(part.cfg.stop_rule),
         }),
         ..Manifest::new(
             part.cfg.preset.name(),

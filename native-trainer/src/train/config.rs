@@ -2,6 +2,7 @@
 //! change sizes and counts, never the pipeline.
 
 use anyhow::{Context, Result, bail};
+use ecodrive_core::agent::manager::StopRule;
 use ecodrive_core::agent::{EnvConfig, RewardWeights};
 use ecodrive_core::config::{EgoConfig, WorldConfig};
 use ecodrive_core::network::{NetConfig, Preset};
@@ -64,6 +65,11 @@ pub struct TrainConfig {
     /// the page always run it.
     #[serde(default = "on")]
     pub queue_start: bool,
+    /// The stop-in-red variant of the training trips (`--set stop_rule=arrival`: let
+    /// through in red an ego that reaches the line after green); the exported policy
+    /// drives with it.
+    #[serde(default)]
+    pub stop_rule: StopRule,
 }
 
 /// A baseline that demonstrates.
@@ -132,6 +138,7 @@ impl TrainConfig {
             camera: self.net.conv.is_some(),
             demand_vph: self.demand,
             queue_start: self.queue_start,
+            stop_rule: self.stop_rule,
             ..EnvConfig::default()
         }
     }
@@ -305,6 +312,7 @@ impl TrainConfig {
             demo_price: None,
             demand: None,
             queue_start: true,
+            stop_rule: StopRule::Paper,
         };
         match preset {
             Preset::Paper => base,
@@ -428,6 +436,23 @@ mod tests {
     }
 
     #[test]
+    fn the_stop_rule_is_the_papers_unless_set_and_reaches_the_env() {
+        let c = TrainConfig::preset(Preset::Vector);
+        assert_eq!(
+            (c.stop_rule, c.env().stop_rule),
+            (StopRule::Paper, StopRule::Paper)
+        );
+        let mut json = serde_json::to_value(&c).unwrap();
+        json.as_object_mut().unwrap().remove("stop_rule");
+        let old: TrainConfig = serde_json::from_value(json).unwrap();
+        assert_eq!(old.stop_rule, StopRule::Paper);
+        let arrival = c.clone().with_sets(&["stop_rule=arrival".into()]).unwrap();
+        assert_eq!(arrival.env().stop_rule, StopRule::Arrival);
+        let err = format!("{:#}", c.with_sets(&["stop_rule=late".into()]).unwrap_err());
+        assert!(err.contains("late") && err.contains("arrival"), "{err}");
+    }
+
+    #[test]
     fn set_takes_a_bracketed_value_whole_and_the_demand_range_reaches_the_env() {
         assert_eq!(split_pairs("a=1,b=[2,3],c=x"), ["a=1", "b=[2,3]", "c=x"]);
         let c = TrainConfig::preset(Preset::Vector)
@@ -511,6 +536,7 @@ mod tests {
             (cfg.demo, cfg.demo_driver.name(), cfg.demo_price),
             (l.demo, &*l.demo_driver, l.demo_price)
         );
+        assert_eq!(cfg.stop_rule, m.stop_rule());
     }
 
     fn manifest(path: &std::path::Path) -> ecodrive_core::network::Manifest {

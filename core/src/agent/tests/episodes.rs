@@ -1,6 +1,7 @@
 //! Whole episodes under scripted action sources: the rules keep every one safe.
 
 use super::*;
+use crate::agent::manager::StopRule;
 use crate::agent::*;
 use crate::{Scenario, WorldConfig};
 
@@ -15,53 +16,71 @@ fn scripted_sources_reach_the_exit_without_collisions_or_red_entries() {
             Action::KEEP
         }
     };
-    let mut env = Env::new(EnvConfig::default()).unwrap();
-    for name in ["C0S10", "C20S50", "C30S30", "C50S20"] {
-        for seed in [1, 2] {
-            let runs: [(&str, Vec<Step>); 3] = [
-                (
-                    "full",
-                    episode(
-                        &mut env,
-                        seed,
-                        Some(scenario(name)),
-                        FixedAction(Action::FULL_ACCEL),
+    for rule in [StopRule::Paper, StopRule::Arrival] {
+        let mut env = Env::new(EnvConfig {
+            stop_rule: rule,
+            ..EnvConfig::default()
+        })
+        .unwrap();
+        for name in ["C0S10", "C20S50", "C30S30", "C50S20"] {
+            for seed in [1, 2] {
+                let runs: [(&str, Vec<Step>); 3] = [
+                    (
+                        "full",
+                        episode(
+                            &mut env,
+                            seed,
+                            Some(scenario(name)),
+                            FixedAction(Action::FULL_ACCEL),
+                        ),
                     ),
-                ),
-                (
-                    "cruise",
-                    episode(&mut env, seed, Some(scenario(name)), cruise),
-                ),
-                (
-                    "random",
-                    episode(
-                        &mut env,
-                        seed,
-                        Some(scenario(name)),
-                        RandomActions::new(seed),
+                    (
+                        "cruise",
+                        episode(&mut env, seed, Some(scenario(name)), cruise),
                     ),
-                ),
-            ];
-            for (who, steps) in runs {
-                let m = steps.last().unwrap().info.metrics;
-                assert!(m.completed, "{name} seed {seed} {who}: {m:?}");
-                assert_eq!(
-                    (m.collisions, m.red_light_violations),
-                    (0, 0),
-                    "{name} seed {seed} {who}"
-                );
+                    (
+                        "random",
+                        episode(
+                            &mut env,
+                            seed,
+                            Some(scenario(name)),
+                            RandomActions::new(seed),
+                        ),
+                    ),
+                ];
+                for (who, steps) in runs {
+                    let m = steps.last().unwrap().info.metrics;
+                    assert!(m.completed, "{rule:?} {name} seed {seed} {who}: {m:?}");
+                    assert_eq!(
+                        (m.collisions, m.red_light_violations),
+                        (0, 0),
+                        "{rule:?} {name} seed {seed} {who}"
+                    );
+                }
             }
         }
     }
 }
 
-/// Every rule against five action sources over the whole grid and 10 traffic seeds (1,500
-/// episodes, about 15 s): `cargo test -p ecodrive-core --lib agent::tests::episodes::rules_sweep --
-/// --ignored --nocapture` prints the table docs/agent.md quotes.
+/// Every rule against five action sources over the whole grid and 10 traffic seeds, under
+/// each stop rule (3,000 episodes, about 30 s): `cargo test -p ecodrive-core --lib
+/// agent::tests::episodes::rules_sweep -- --ignored --nocapture` prints the tables
+/// docs/agent.md quotes.
 #[test]
-#[ignore = "slow: 1,500 episodes"]
+#[ignore = "slow: 3,000 episodes"]
 fn rules_sweep_over_the_grid() {
-    let mut env = Env::new(EnvConfig::default()).unwrap();
+    for rule in [StopRule::Paper, StopRule::Arrival] {
+        println!("stop rule {}", rule.name());
+        sweep(rule);
+    }
+}
+
+fn sweep(stop_rule: StopRule) {
+    let mut env = Env::new(EnvConfig {
+        stop_rule,
+        ..EnvConfig::default()
+    })
+    .unwrap();
     let names = ["full", "random", "brake_in_yellow", "weave", "weave_brake"];
     // (collisions, red-light entries, incomplete, episodes)
     let mut totals = [(0u32, 0u32, 0u32, 0u32); 5];

@@ -296,6 +296,55 @@ fn braking_late_in_yellow_is_held_off_so_the_ego_never_enters_on_red() {
 }
 
 #[test]
+fn the_arrival_rule_lets_through_glides_the_papers_stops_and_never_enters_on_red() {
+    use crate::agent::manager::StopRule;
+    // Holding the entry speed, or flooring it, from every other second of the 64 s cycle.
+    let mut envs = [StopRule::Paper, StopRule::Arrival].map(|stop_rule| {
+        Env::new(EnvConfig {
+            stop_rule,
+            ..quiet()
+        })
+        .unwrap()
+    });
+    let (mut glides, mut capped) = (0, 0);
+    for c in (0..64).step_by(2) {
+        for kph in [30.0, 40.0] {
+            for action in [Action::KEEP, Action::FULL_ACCEL] {
+                let s = Some(Scenario::new(f64::from(c), kph));
+                let [paper, arrival] = envs
+                    .each_mut()
+                    .map(|env| episode(env, 1, s, FixedAction(action)));
+                let (p, a) = (
+                    paper.last().unwrap().info.metrics,
+                    arrival.last().unwrap().info.metrics,
+                );
+                for m in [p, a] {
+                    assert!(
+                        m.completed && m.red_light_violations == 0 && m.collisions == 0,
+                        "C{c}S{kph} {action:?}: {m:?}"
+                    );
+                }
+                // Only a stop the paper's rule made can go: the arrival rule adds none.
+                assert!(a.stops <= p.stops, "C{c}S{kph} {action:?}: {p:?} {a:?}");
+                glides += usize::from(a.travel_time_s < p.travel_time_s - 0.5);
+                capped += events(&arrival)
+                    .filter(|e| e.kind == EventKind::RedGlide)
+                    .count();
+                if action == Action::KEEP {
+                    // Holding the speed, the let-through ego is never capped.
+                    assert!(!events(&arrival).any(|e| e.kind == EventKind::RedGlide));
+                }
+            }
+        }
+    }
+    assert!(glides > 0, "some entries glide through on green, faster");
+    assert!(
+        capped > 0,
+        "flooring it in red is held to an arrival after green"
+    );
+}
+
+#[test]
 fn cancelled_lane_changes_are_dangerous_and_started_ones_cost_lanechange() {
     let mut env = Env::new(quiet()).unwrap();
     env.reset(1, Some(scenario("C0S30"))).unwrap();
