@@ -95,7 +95,7 @@ impl EnsembleRecipe {
             {
                 bail!(
                     "{name} is not trained for member 1's task: preset, net, reward, decision \
-                     period, discount, returns and demonstrations must all match"
+                     period, discount, returns, demonstrations and stop rule must all match"
                 );
             }
             out.push(Member { cfg, seed: m.seed });
@@ -115,6 +115,7 @@ fn same_task(a: &TrainConfig, b: &TrainConfig) -> bool {
             == (b.learn.gamma, b.learn.imitation, b.learn.margin)
         && a.n_step == b.n_step
         && (a.demo, a.demo_driver, a.demo_price) == (b.demo, b.demo_driver, b.demo_price)
+        && a.stop_rule == b.stop_rule
 }
 
 #[cfg(test)]
@@ -174,6 +175,13 @@ mod tests {
             2,
         );
         assert!(err(&other).contains("member 2 (run.json, seed 5) is not trained for"));
+        // Refused before any training, as `ecodrive ensemble` would refuse the networks.
+        let other_rule = ensemble(
+            r#"{"recipe": "run.json", "seed": 4},
+               {"recipe": "run.json", "seed": 5, "set": ["stop_rule=arrival"]}"#,
+            2,
+        );
+        assert!(err(&other_rule).contains("member 2 (run.json, seed 5) is not trained for"));
         let missing = ensemble(
             r#"{"recipe": "run.json", "seed": 4}, {"recipe": "gone.json", "seed": 5}"#,
             2,
