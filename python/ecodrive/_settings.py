@@ -69,6 +69,7 @@ class Settings:
     demand: list[float] | None
     weights: str | None
     entry_speed_kph: tuple[float, float] | None
+    stop_rule: str | None
 
     @staticmethod
     def of(
@@ -81,6 +82,7 @@ class Settings:
         demand: float | Sequence[float] | None = None,
         reward_weights: Mapping[str, float] | None = None,
         entry_speed_kph: tuple[float, float] | None = None,
+        stop_rule: str | None = None,
     ) -> Settings:
         """The environments' options (IntersectionEnv's docstring says what each does)."""
         text = None
@@ -100,6 +102,8 @@ class Settings:
         if entry_speed_kph is not None:
             lo, hi = entry_speed_kph
             entry_speed_kph = (float(lo), float(hi))
+        if stop_rule is not None and not isinstance(stop_rule, str):
+            raise TypeError(f"stop_rule must be 'paper' or 'arrival', not {stop_rule!r}")
         return Settings(
             camera=bool(camera),
             rules=bool(rules),
@@ -109,6 +113,7 @@ class Settings:
             demand=demand,
             weights=weights,
             entry_speed_kph=entry_speed_kph,
+            stop_rule=stop_rule,
         )
 
     @staticmethod
@@ -129,6 +134,7 @@ class Settings:
             demand=self.demand,
             weights=self.weights,
             entry_speed_kph=self.entry_speed_kph,
+            stop_rule=self.stop_rule,
         )
 
 

@@ -38,6 +38,10 @@ class IntersectionEnv(gym.Env):
             gp, hold, the price of a second held by the stop-in-red rule, and stand, of a
             second stood still); the paper's for those not named (hold and stand 0).
         entry_speed_kph: the random entry speed's range (default (10, 50)).
+        stop_rule: "paper" (None, the default) or "arrival": in red, stop-in-red lets
+            through an ego that reaches the line after green at its current speed, and caps
+            its acceleration so that it still does (docs/agent.md); a network trained so
+            drives so in `ecodrive eval` when its manifest says `stop_rule: arrival`.
 
     `reset(options=...)` takes `scenario` and `traffic_seed` for one episode and the ones
     after it. `info` holds every LSTR term (unweighted), the run's energy (truncated and

@@ -244,9 +244,11 @@ fn run_jobs(
 impl Batch {
     /// `n` environments of one configuration: `config` a TOML text (None: the spec's
     /// world), `demand` veh/h/lane (one value or one per lane), `weights` the reward
-    /// weights as `velocity=2,energy=0.35` (the paper's for those not named).
+    /// weights as `velocity=2,energy=0.35` (the paper's for those not named), `stop_rule`
+    /// `paper` (None) or `arrival`.
     #[new]
-    #[pyo3(signature = (n, camera, rules, config=None, demand=None, weights=None, entry_speed_kph=None))]
+    #[pyo3(signature = (n, camera, rules, config=None, demand=None, weights=None, entry_speed_kph=None, stop_rule=None))]
+    #[allow(clippy::too_many_arguments)] // Python's keywords, one per option
     fn new(
         n: usize,
         camera: bool,
@@ -255,6 +257,7 @@ impl Batch {
         demand: Option<Vec<f64>>,
         weights: Option<&str>,
         entry_speed_kph: Option<(f64, f64)>,
+        stop_rule: Option<&str>,
     ) -> PyResult<Self> {
         if n == 0 {
             return Err(PyValueError::new_err("num_envs must be at least 1"));
@@ -271,6 +274,9 @@ impl Batch {
         }
         if let Some((lo, hi)) = entry_speed_kph {
             cfg.entry_speed_kph = [lo, hi];
+        }
+        if let Some(rule) = stop_rule {
+            cfg.stop_rule = rule.parse().map_err(py_err)?;
         }
         let env = Env::new(cfg).map_err(py_err)?;
         let slot = |env: Env| Slot {

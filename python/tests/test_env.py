@@ -108,9 +108,29 @@ def test_without_the_rules_the_ego_is_raw_controlled():
     assert raw["collisions"] + raw["red_light_entries"] > 0
 
 
+def test_the_arrival_stop_rule_lets_a_glide_through_on_green():
+    # Holding 40 km/h from cycle second 18 on an empty road: the paper's stop-in-red brakes
+    # the ego near the line in red; the arrival rule lets it through, just after green.
+    def drive(stop_rule):
+        env = ecodrive.IntersectionEnv(
+            camera=False, scenario="C18S40", traffic_seed=1, demand=0, stop_rule=stop_rule
+        )
+        env.reset()
+        while True:
+            _, _, term, trunc, info = env.step(5)
+            if term or trunc:
+                return info
+    paper, arrival = drive(None), drive("arrival")
+    assert drive("paper") == paper
+    for info in (paper, arrival):
+        assert (info["collisions"], info["red_light_entries"]) == (0, 0)
+    assert arrival["travel_time_s"] < paper["travel_time_s"] - 3
+
+
 @pytest.mark.parametrize(
     "kwargs, message",
     [
+        ({"stop_rule": "late"}, "stop_rule"),
         ({"scenario": "C70S20"}, "cycle second"),
         ({"scenario": "fast"}, "invalid scenario"),
         ({"demand": [100, 100]}, "traffic.demand"),

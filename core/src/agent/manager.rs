@@ -54,11 +54,25 @@ pub enum StopRule {
 }
 
 impl StopRule {
+    pub const ALL: [StopRule; 2] = [StopRule::Paper, StopRule::Arrival];
+
     pub fn name(self) -> &'static str {
         match self {
             StopRule::Paper => "paper",
             StopRule::Arrival => "arrival",
         }
+    }
+}
+
+impl std::str::FromStr for StopRule {
+    type Err = crate::Error;
+
+    /// `paper` or `arrival` (the names `ecodrive train --set stop_rule=` takes).
+    fn from_str(s: &str) -> crate::Result<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|r| r.name() == s)
+            .ok_or_else(|| crate::Error::range("stop_rule", s, "`paper` or `arrival`"))
     }
 }
 
@@ -352,8 +366,16 @@ pub(crate) mod tests {
         let yellow = perception(Phase::Yellow, 2.0, 25.0, 10.0);
         assert_eq!(arrival.mode(&yellow, 5.0), Mode::StopInRed);
         assert_eq!(red_slack(&yellow), None);
-        // The rule survives the episode's reset.
+        // The rule survives the episode's reset; it parses from its name, and only that.
         assert_eq!(arrival.fresh().stop_rule(), StopRule::Arrival);
+        for rule in StopRule::ALL {
+            assert_eq!(rule.name().parse::<StopRule>().unwrap(), rule);
+        }
+        let err = "Arrival".parse::<StopRule>().unwrap_err().to_string();
+        assert!(
+            err.contains("stop_rule") && err.contains("`paper` or `arrival`"),
+            "{err}"
+        );
     }
 
     #[test]
