@@ -168,6 +168,14 @@ fn hrl_runs_in_lockstep_are_bit_for_bit_the_runs_alone() {
             ],
         );
         common::assert_ok(&run);
+        // The report says which network drove, and under which stop-in-red rule.
+        let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+        assert!(
+            summary.contains("## The HRL network")
+                && summary.contains("vector preset, 500000 decisions")
+                && summary.contains("an ensemble of 8; stop-in-red rule: paper."),
+            "{summary}"
+        );
         std::fs::read_to_string(out.join("runs.csv")).unwrap()
     };
     let alone = csv("0");

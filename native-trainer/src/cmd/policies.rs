@@ -81,6 +81,23 @@ fn load_hrl_weights(path: &Path) -> Result<()> {
         .map_err(|_| anyhow::anyhow!("the hrl network is already loaded in this process"))
 }
 
+/// The loaded `hrl` network in one phrase for the reports: what it is and which
+/// stop-in-red rule it drives with (a network trained under the arrival rule drives so).
+pub fn hrl_description() -> Option<String> {
+    let m = &HRL_WEIGHTS.get()?.manifest;
+    let members = m
+        .ensemble
+        .as_ref()
+        .map_or(String::new(), |e| format!(", an ensemble of {}", e.len()));
+    Some(format!(
+        "{} preset, {} decisions, training seed {}{members}; stop-in-red rule: {}",
+        m.preset,
+        m.steps,
+        m.seed,
+        m.stop_rule().name()
+    ))
+}
+
 /// Loads `--weights` when the policies include `hrl`; refuses weights nobody would use and
 /// an `hrl` without them.
 pub fn prepare_weights(uses_hrl: bool, weights: Option<&Path>) -> Result<()> {

@@ -19,7 +19,7 @@ use ecodrive_core::Scenario;
 pub use args::{ScenarioList, Seeds};
 pub(crate) use runs::{HEADER, Job, RunRecord, Sweep, progress_bar, row};
 
-use crate::cmd::policies::{PolicyName, prepare_weights};
+use crate::cmd::policies::{PolicyName, hrl_description, prepare_weights};
 use crate::cmd::simulate::load_config;
 use crate::io::write_atomic;
 use stress::DemandRange;
@@ -121,6 +121,14 @@ pub fn run(args: Args) -> Result<()> {
         );
         markdown += &report::totals_table(&stress_totals);
     }
+    let network = args
+        .weights
+        .as_ref()
+        .zip(hrl_description())
+        .map(|(path, about)| format!("{}: {about}", path.display()));
+    if let Some(network) = &network {
+        markdown += &format!("\n## The HRL network\n\n{network}.\n");
+    }
     markdown += "\n## Unsafe or incomplete runs\n\n";
     markdown += &stress::troubles(&records, config.as_deref());
     write_atomic(&args.out.join("summary.md"), markdown.as_bytes())?;
@@ -132,6 +140,9 @@ pub fn run(args: Args) -> Result<()> {
         swept.len(),
         args.out.display()
     );
+    if let Some(network) = &network {
+        println!("hrl: {network}");
+    }
     if !grid.is_empty() {
         print!("{}", report::totals(&summary));
     }
