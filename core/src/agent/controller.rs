@@ -7,7 +7,7 @@
 //! physics step (50 Hz), so an emergency or a red light never waits for the next decision.
 
 use super::action::Action;
-use super::manager::{DecisionManager, Mode, StopRule, rule_accel};
+use super::manager::{DecisionManager, Mode, rule_accel};
 use super::safety::{self, CancelReason, Overrides, SafetyParams, TargetGaps};
 use crate::baselines::idm::follow_guard;
 use crate::ego::sensors::{Perception, RADAR_RANGE};
@@ -73,20 +73,11 @@ impl Controller {
         Self::default()
     }
 
-    /// The controller with the manager's queue start on or off
-    /// ([`DecisionManager::with_queue_start`]).
-    pub fn with_queue_start(on: bool) -> Self {
+    /// The controller with these manager rules (queue start on or off, the stop rule).
+    pub fn with_rules(manager: DecisionManager) -> Self {
         Self {
-            manager: DecisionManager::with_queue_start(on),
+            manager,
             ..Self::default()
-        }
-    }
-
-    /// The controller with this stop-in-red variant ([`DecisionManager::with_stop_rule`]).
-    pub fn with_stop_rule(self, rule: StopRule) -> Self {
-        Self {
-            manager: self.manager.with_stop_rule(rule),
-            ..self
         }
     }
 
@@ -97,10 +88,7 @@ impl Controller {
 
     /// Forgets the episode (manager state, held action, events), keeping its rules.
     pub fn reset(&mut self) {
-        *self = Self {
-            manager: self.manager.fresh(),
-            ..Self::default()
-        };
+        *self = Self::with_rules(self.manager.fresh());
     }
 
     /// Starts a decision with the learned policy's action.

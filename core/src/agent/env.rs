@@ -10,7 +10,7 @@ use super::action::Action;
 use super::controller::Event;
 use super::controller::StepDecision;
 use super::hybrid::Pilot;
-use super::manager::{Mode, StopRule};
+use super::manager::{DecisionManager, Mode, StopRule};
 use super::obs::{Obs, Observer};
 use super::reward::{DebtCharge, DecisionOutcome, RewardTerms, RewardWeights, lstr};
 use super::safety::Overrides;
@@ -191,9 +191,9 @@ pub struct Env {
 impl Env {
     pub fn new(cfg: EnvConfig) -> Result<Self> {
         let valid = cfg.validate()?;
-        let pilot = Pilot::new(Observer::new(None, cfg.camera))
-            .with_queue_start(cfg.queue_start)
-            .with_stop_rule(cfg.stop_rule);
+        let rules =
+            DecisionManager::with_queue_start(cfg.queue_start).with_stop_rule(cfg.stop_rule);
+        let pilot = Pilot::new(Observer::new(None, cfg.camera)).with_rules(rules);
         Ok(Self {
             cfg,
             valid,

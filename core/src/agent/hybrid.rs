@@ -5,7 +5,7 @@
 
 use super::action::Action;
 use super::controller::{Controller, Event, StepDecision};
-use super::manager::{Mode, StopRule};
+use super::manager::{DecisionManager, Mode, StopRule};
 use super::obs::{Obs, Observer};
 use super::source::ActionSource;
 use crate::ego::sensors::{Perception, perceive};
@@ -31,16 +31,10 @@ impl Pilot {
         }
     }
 
-    /// The pilot with the manager's queue start on or off (on in [`Pilot::new`]).
-    pub fn with_queue_start(mut self, on: bool) -> Self {
-        let rule = self.controller.manager().stop_rule();
-        self.controller = Controller::with_queue_start(on).with_stop_rule(rule);
-        self
-    }
-
-    /// The pilot with this stop-in-red variant (the paper's in [`Pilot::new`]).
-    pub fn with_stop_rule(mut self, rule: StopRule) -> Self {
-        self.controller = self.controller.with_stop_rule(rule);
+    /// The pilot with these manager rules (queue start on, the paper's stop rule in
+    /// [`Pilot::new`]).
+    pub fn with_rules(mut self, manager: DecisionManager) -> Self {
+        self.controller = Controller::with_rules(manager);
         self
     }
 
@@ -131,7 +125,8 @@ impl<S: ActionSource> HybridAgent<S> {
         let observer = Observer::new(source.trained_scaling(), source.uses_camera())
             .deciding_every(source.trained_decision_every());
         Self {
-            pilot: Pilot::new(observer).with_stop_rule(source.trained_stop_rule()),
+            pilot: Pilot::new(observer)
+                .with_rules(DecisionManager::new().with_stop_rule(source.trained_stop_rule())),
             source,
             decisions: 0,
         }

@@ -15,7 +15,7 @@
 
 use super::action::Action;
 use super::hybrid::Pilot;
-use super::manager::Mode;
+use super::manager::{DecisionManager, Mode};
 use super::obs::{Obs, Observer};
 use super::source::BatchSource;
 use crate::ego::sensors::Perception;
@@ -141,7 +141,8 @@ pub fn run_lockstep_fed<S: BatchSource, T, E: From<Error>>(
 ) -> std::result::Result<(), E> {
     let observer = Observer::new(source.trained_scaling(), source.uses_camera())
         .deciding_every(source.trained_decision_every());
-    let pilot = Pilot::new(observer).with_stop_rule(source.trained_stop_rule());
+    let rules = DecisionManager::new().with_stop_rule(source.trained_stop_rule());
+    let pilot = Pilot::new(observer).with_rules(rules);
     let width = width.max(1);
     let trained_every = source.trained_decision_every();
     let mut runs: Vec<Run<T>> = Vec::with_capacity(width);
