@@ -12,7 +12,9 @@ use super::controller::StepDecision;
 use super::hybrid::Pilot;
 use super::manager::{DecisionManager, Mode, StopRule};
 use super::obs::{Obs, Observer};
-use super::reward::{DebtCharge, DecisionOutcome, RewardTerms, RewardWeights, lstr};
+use super::reward::{
+    DebtCharge, DecisionOutcome, RewardTerms, RewardWeights, earliest_crossing, lstr,
+};
 use super::safety::Overrides;
 use crate::camera::Camera;
 use crate::config::{ValidConfig, WorldConfig};
@@ -223,6 +225,24 @@ impl Env {
     /// The world of the current episode.
     pub fn world(&self) -> Option<&World> {
         self.world.as_ref()
+    }
+
+    /// The earliest the ego could cross the stop line from the pending decision's state
+    /// with the road to itself, s ([`earliest_crossing`]; 0 past the line or before the
+    /// first reset): the potential of the trainer's shaping.
+    pub fn crossing_eta(&self) -> f64 {
+        let (Some(world), Some(p)) = (&self.world, &self.at) else {
+            return 0.0;
+        };
+        let cfg = &self.cfg.world;
+        earliest_crossing(
+            world.signal(),
+            world.step_count(),
+            p.d_r,
+            p.v,
+            cfg.road.speed_limit,
+            cfg.ego.max_accel,
+        )
     }
 
     /// The entry of the current episode (drawn, for a random reset).

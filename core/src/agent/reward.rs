@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::world::{DT, Phase};
+use crate::world::{DT, Phase, Signal};
 
 /// |a| under this counts as "a = 0" in R_GP, m/s^2: the speed-limit clamp leaves float
 /// residue of either sign on an ego cruising at the limit, which is not braking.
@@ -211,6 +211,37 @@ pub fn r_gp(phase: Phase, v: f64, remaining: f64, d_r: f64, a: f64) -> f64 {
         down
     } else {
         hold
+    }
+}
+
+/// The earliest the ego could cross the stop line with the road to itself, s from world
+/// step `step`: flat out (`a_max` up to `v_limit`) and, when that arrival falls in red,
+/// the next green's onset (it can always arrive later by slowing down). 0 past the line.
+/// Traffic is ignored, so a queue can make it optimistic: as a potential
+/// ([`crate::agent::Env::crossing_eta`]) it only has to be a function of the state.
+pub fn earliest_crossing(
+    signal: &Signal,
+    step: u64,
+    d_r: f64,
+    v: f64,
+    v_limit: f64,
+    a_max: f64,
+) -> f64 {
+    if d_r <= 0.0 {
+        return 0.0;
+    }
+    let v = v.clamp(0.0, v_limit);
+    let d_accel = (v_limit * v_limit - v * v) / (2.0 * a_max);
+    let t = if d_accel >= d_r {
+        ((v * v + 2.0 * a_max * d_r).sqrt() - v) / a_max
+    } else {
+        (v_limit - v) / a_max + (d_r - d_accel) / v_limit
+    };
+    let at = step + (t / DT).ceil() as u64;
+    if signal.phase(at) == Phase::Red {
+        (at - step + signal.steps_to_green(at)) as f64 * DT
+    } else {
+        t
     }
 }
 
@@ -441,5 +472,32 @@ mod tests {
             ..outcome()
         };
         assert_eq!(lstr(&o, &RewardWeights::default()).danger, -0.5);
+    }
+
+    #[test]
+    fn the_earliest_crossing_is_flat_out_to_the_line_or_the_next_green_onset() {
+        use crate::config::SignalConfig;
+        // Green [0, 20), yellow [20, 23), red [23, 64); the clock starts at cycle second 0.
+        let signal = Signal::new(&SignalConfig::default(), DT, 0.0);
+        let (limit, a) = (50.0 / 3.6, 3.0);
+        let eta = |second: f64, d: f64, v: f64| {
+            earliest_crossing(&signal, (second / DT).round() as u64, d, v, limit, a)
+        };
+        // At the limit, 10 s out, in green with 20 s left: 10 s.
+        assert!((eta(0.0, 10.0 * limit, limit) - 10.0).abs() < 1e-9);
+        // From rest 6 m out, accelerating the whole way: sqrt(2 d / a) = 2 s.
+        assert!((eta(0.0, 6.0, 0.0) - 2.0).abs() < 1e-9);
+        // From rest 100 m out: 4.63 s to the limit (32.15 m), then 67.85 m at it.
+        let t = limit / a + (100.0 - limit * limit / (2.0 * a)) / limit;
+        assert!((eta(0.0, 100.0, 0.0) - t).abs() < 1e-9);
+        // Arriving flat out in yellow still crosses: 10 s from cycle second 11.
+        assert!((eta(11.0, 10.0 * limit, limit) - 10.0).abs() < 1e-9);
+        // Arriving in red waits for the next green: from cycle second 14, at 10 s out the
+        // ego would arrive at 24 (red), so the earliest is 64 - 14 = 50 s.
+        assert!((eta(14.0, 10.0 * limit, limit) - 50.0).abs() < 1e-9);
+        // Slowing down only ever delays it, and a missed green costs a whole red.
+        assert!(eta(5.0, 200.0, 8.0) > eta(5.0, 200.0, 12.0));
+        assert!(eta(10.0, 150.0, 0.0) - eta(10.0, 150.0, limit) > 40.0);
+        assert_eq!(eta(30.0, 0.0, 5.0), 0.0);
     }
 }

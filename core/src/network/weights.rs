@@ -103,6 +103,11 @@ pub struct Learning {
     /// the twenty-seventh session: the paper's).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stop_rule: Option<StopRule>,
+    /// The weight of the crossing-time shaping its stored rewards carried (absent: none;
+    /// the trainer's `shaping`). A potential shifts every action's value in a state alike,
+    /// so the network drives the same way; ensembles still keep one value to a policy.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shaping: Option<f64>,
 }
 
 fn paper_decision_every() -> u64 {
@@ -331,6 +336,7 @@ mod tests {
                 imitation: 1.0,
                 queue_start: Some(false),
                 stop_rule: Some(StopRule::Arrival),
+                shaping: Some(1.2),
             }),
             ..Manifest::new("vector", cfg, &scaling(), 1234, 11, "abc")
         };

@@ -565,6 +565,7 @@ mod tests {
                 imitation: 0.0,
                 queue_start: Some(true),
                 stop_rule: rule,
+                shaping: None,
             });
             s
         };

@@ -52,6 +52,7 @@ fn write(part: &PolicyPart, out: &Path) -> Result<()> {
             imitation: part.cfg.learn.imitation,
             queue_start: Some(part.cfg.queue_start),
             stop_rule: Some(part.cfg.stop_rule),
+            shaping: (part.cfg.shaping > 0.0).then_some(part.cfg.shaping),
         }),
         ..Manifest::new(
             part.cfg.preset.name(),

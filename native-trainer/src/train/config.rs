@@ -70,6 +70,15 @@ pub struct TrainConfig {
     /// drives with it.
     #[serde(default)]
     pub stop_rule: StopRule,
+    /// Potential-based shaping, reward per second of the earliest crossing (an addition;
+    /// 0, the default, is none): each stored decision's reward gains `shaping * (eta -
+    /// gamma * eta')`, eta the earliest the ego could cross the stop line with the road to
+    /// itself before the decision and eta' after it (core's `earliest_crossing`, 0 at the
+    /// end). Missing a green is then charged on the decision that misses it, not 40 s
+    /// later; the charges of a potential telescope along every trip (Ng, Harada and
+    /// Russell 1999), so the best policy is the unshaped reward's.
+    #[serde(default)]
+    pub shaping: f64,
 }
 
 /// A baseline that demonstrates.
@@ -213,7 +222,11 @@ impl TrainConfig {
                 )?;
             }
         }
-        for (name, v) in [("learn.imitation", l.imitation), ("learn.margin", l.margin)] {
+        for (name, v) in [
+            ("learn.imitation", l.imitation),
+            ("learn.margin", l.margin),
+            ("shaping", self.shaping),
+        ] {
             range(
                 name,
                 v.is_finite() && v >= 0.0,
@@ -313,6 +326,7 @@ impl TrainConfig {
             demand: None,
             queue_start: true,
             stop_rule: StopRule::Paper,
+            shaping: 0.0,
         };
         match preset {
             Preset::Paper => base,
@@ -537,6 +551,7 @@ mod tests {
             (l.demo, &*l.demo_driver, l.demo_price)
         );
         assert_eq!(cfg.stop_rule, m.stop_rule());
+        assert_eq!(cfg.shaping, l.shaping.unwrap_or(0.0));
     }
 
     fn manifest(path: &std::path::Path) -> ecodrive_core::network::Manifest {

@@ -116,6 +116,7 @@ fn same_task(a: &TrainConfig, b: &TrainConfig) -> bool {
         && a.n_step == b.n_step
         && (a.demo, a.demo_driver, a.demo_price) == (b.demo, b.demo_driver, b.demo_price)
         && a.stop_rule == b.stop_rule
+        && a.shaping == b.shaping
 }
 
 #[cfg(test)]

@@ -261,7 +261,14 @@ impl Trainer {
     /// One decision: act, store, maybe learn. Returns the journey when an episode ended.
     pub fn step_once(&mut self) -> Result<Option<Journey>> {
         let action = self.choose()?;
+        let eta = self.env.crossing_eta();
         let s = self.env.step(action)?;
+        let eta_next = if s.terminated {
+            0.0
+        } else {
+            self.env.crossing_eta()
+        };
+        let shaped = s.reward + self.cfg.shaping * (eta - self.cfg.learn.gamma * eta_next);
         let before = self.ep.frames;
         // After the exit the ego is off the road and no frame was kept: the next state is
         // terminal and its stack is never read.
@@ -280,7 +287,7 @@ impl Trainer {
             vectors: self.obs.vectors,
             next_vectors: s.obs.vectors,
             action: action as u8,
-            reward: s.reward as f32,
+            reward: shaped as f32,
             terminal: s.terminated,
             steps: 1,
             demo: self.ep.demo,

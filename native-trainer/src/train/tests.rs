@@ -7,7 +7,7 @@ use ecodrive_core::network::Preset;
 use super::checkpoint;
 use super::config::{Teacher, TrainConfig};
 use super::replay::Transition;
-use super::run::{Trainer, is_demo};
+use super::run::{Trainer, episode_seed, is_demo};
 
 fn smoke(steps: u64) -> TrainConfig {
     TrainConfig::preset(Preset::Smoke).with_steps(steps)
@@ -513,4 +513,59 @@ fn journeys_log_the_seconds_each_rule_drove() {
             (j.rule_s[3] * 100.0).round() / 100.0
         );
     }
+}
+
+/// The crossing shaping adds `k (eta - gamma eta')` to each stored reward: along every trip
+/// that ends at the exit the additions telescope to k times the earliest crossing of its
+/// first state, and it changes nothing else (the actions, the journeys and their returns,
+/// which stay the reward's own).
+#[test]
+fn the_crossing_shaping_telescopes_along_each_trip_and_changes_nothing_else() {
+    let dev = Device::Cpu;
+    let (k, gamma) = (2.0, 0.9);
+    let plain_cfg = smoke(4000)
+        .with_sets(&["learn.gamma=0.9,observe=4000,replay=4000,decision_every=12".into()])
+        .unwrap();
+    let shaped_cfg = plain_cfg.clone().with_sets(&["shaping=2".into()]).unwrap();
+    let mut plain = Trainer::new(plain_cfg.clone(), 9, &dev).unwrap();
+    let mut shaped = Trainer::new(shaped_cfg, 9, &dev).unwrap();
+    finish(&mut plain);
+    finish(&mut shaped);
+    assert_eq!(plain.journeys, shaped.journeys);
+    let mut env = ecodrive_core::agent::Env::new(plain_cfg.env()).unwrap();
+    let (mut first, mut checked) = (0, 0);
+    for j in &plain.journeys {
+        let last = j.step as usize;
+        let (mut sum, mut discount) = (0.0, 1.0);
+        for i in first..last {
+            let (a, b) = (plain.replay().get(i), shaped.replay().get(i));
+            assert_eq!(a.action, b.action);
+            sum += discount * f64::from(b.reward - a.reward);
+            discount *= gamma;
+        }
+        if j.completed {
+            env.reset(episode_seed(9, j.episode), None).unwrap();
+            let want = k * env.crossing_eta();
+            assert!(want > 0.0);
+            assert!(
+                (sum - want).abs() < 1e-3 * want,
+                "trip {}: {sum} vs {want}",
+                j.episode
+            );
+            checked += 1;
+        }
+        first = last;
+    }
+    assert!(checked >= 3, "{checked} trips checked");
+    // The exported manifest records the weight (absent without shaping).
+    let dir = std::env::temp_dir().join(format!("ecodrive-shaping-{}", std::process::id()));
+    for (t, want) in [(&plain, None), (&shaped, Some(k))] {
+        crate::cmd::export::write_policy(t, &dir).unwrap();
+        let text = std::fs::read_to_string(dir.join("manifest.json")).unwrap();
+        let m = ecodrive_core::network::Manifest::from_json(&text).unwrap();
+        assert_eq!(m.learning.unwrap().shaping, want);
+    }
+    std::fs::remove_dir_all(&dir).ok();
+    let err = plain_cfg.with_sets(&["shaping=-1".into()]).unwrap_err();
+    assert!(format!("{err:#}").contains("shaping"), "{err:#}");
 }
