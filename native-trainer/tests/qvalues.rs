@@ -96,6 +96,11 @@ fn the_greedy_run_with_q_values_is_the_run_simulate_drives() {
         assert_eq!(r[q_action], r[q0 + r[action] as usize]);
         assert!(r[q0..q0 + 13].iter().all(|v| v.is_finite()));
     }
+    // The earliest crossing: at least the time still to drive, then 0 past the line.
+    let eta = csv.col("eta_s");
+    let (first, last) = (&rows[0], &rows[rows.len() - 1]);
+    assert!(first[eta] > 0.0 && first[eta] <= time, "{first:?}");
+    assert_eq!(last[eta], 0.0, "{last:?}");
 }
 
 #[test]

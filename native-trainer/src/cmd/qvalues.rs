@@ -58,6 +58,9 @@ struct Row {
     action: usize,
     reward: f64,
     terms: RewardTerms,
+    /// The earliest the ego could cross the line from the decision's state, s: a network
+    /// trained with `shaping=K` expects about K times it above the return.
+    eta: f64,
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -100,12 +103,14 @@ pub fn run(args: Args) -> Result<()> {
             .q_values(&[&obs])?
             .first()
             .context("no Q-values")?;
+        let eta = env.crossing_eta();
         let step = match &mut driver {
             Some(policy) => env.step_policy(policy.as_mut())?,
             None => env.step(argmax(&q))?,
         };
         let action = step.info.action.index();
         rows.push(Row {
+            eta,
             t,
             x,
             v,
@@ -147,7 +152,7 @@ fn csv(rows: &[Row], gamma: f64) -> String {
     }
     let mut s = String::from(
         "decision,t_s,x_m,v_kph,lane,action,q_action,return,reward,\
-         term_velocity,term_energy,term_time,term_lanechange,term_danger,term_gp,term_hold,term_stand",
+         term_velocity,term_energy,term_time,term_lanechange,term_danger,term_gp,term_hold,term_stand,eta_s",
     );
     for a in 0..ACTION_COUNT {
         let _ = write!(s, ",q{a}");
@@ -157,7 +162,7 @@ fn csv(rows: &[Row], gamma: f64) -> String {
         let t = &r.terms;
         let _ = write!(
             s,
-            "{i},{:.2},{:.3},{:.3},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{i},{:.2},{:.3},{:.3},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.2}",
             r.t,
             r.x,
             r.v * 3.6,
@@ -173,7 +178,8 @@ fn csv(rows: &[Row], gamma: f64) -> String {
             t.danger,
             t.gp,
             t.hold,
-            t.stand
+            t.stand,
+            r.eta
         );
         for q in r.q {
             let _ = write!(s, ",{q}");
