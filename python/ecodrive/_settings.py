@@ -70,6 +70,7 @@ class Settings:
     weights: str | None
     entry_speed_kph: tuple[float, float] | None
     stop_rule: str | None
+    queue_start: bool | None
 
     @staticmethod
     def of(
@@ -83,6 +84,7 @@ class Settings:
         reward_weights: Mapping[str, float] | None = None,
         entry_speed_kph: tuple[float, float] | None = None,
         stop_rule: str | None = None,
+        queue_start: bool | None = None,
     ) -> Settings:
         """The environments' options (IntersectionEnv's docstring says what each does)."""
         text = None
@@ -104,6 +106,8 @@ class Settings:
             entry_speed_kph = (float(lo), float(hi))
         if stop_rule is not None and not isinstance(stop_rule, str):
             raise TypeError(f"stop_rule must be 'paper' or 'arrival', not {stop_rule!r}")
+        if queue_start is not None and not isinstance(queue_start, (bool, np.bool_)):
+            raise TypeError(f"queue_start must be True or False, not {queue_start!r}")
         return Settings(
             camera=bool(camera),
             rules=bool(rules),
@@ -114,6 +118,7 @@ class Settings:
             weights=weights,
             entry_speed_kph=entry_speed_kph,
             stop_rule=stop_rule,
+            queue_start=None if queue_start is None else bool(queue_start),
         )
 
     @staticmethod
@@ -135,6 +140,7 @@ class Settings:
             weights=self.weights,
             entry_speed_kph=self.entry_speed_kph,
             stop_rule=self.stop_rule,
+            queue_start=self.queue_start,
         )
 
 

@@ -42,11 +42,16 @@ class IntersectionEnv(gym.Env):
             through an ego that reaches the line after green at its current speed, and caps
             its acceleration so that it still does (docs/agent.md); a network trained so
             drives so in `ecodrive eval` when its manifest says `stop_rule: arrival`.
+        queue_start: the decision manager's queue start (docs/agent.md "3b."); None or
+            True, the default, runs it as evaluation always does; False trains without it
+            (`ecodrive train --set queue_start=false`).
 
     `reset(options=...)` takes `scenario` and `traffic_seed` for one episode and the ones
     after it. `info` holds every LSTR term (unweighted), the run's energy (truncated and
-    regen, kJ), travel time, stops, lane changes, collisions, red-light entries, and
-    `traffic_seed` and `scenario`, which rerun the episode natively.
+    regen, kJ), travel time, stops, lane changes, collisions, red-light entries,
+    `crossing_eta_s` (the earliest the ego could cross the stop line from the new state with
+    the road to itself, s, also after a reset: the potential of `ecodrive train --set
+    shaping=K`), and `traffic_seed` and `scenario`, which rerun the episode natively.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
@@ -108,6 +113,7 @@ class IntersectionEnv(gym.Env):
             "entry_s": info["entry_s"],
             "entry_speed_kph": info["entry_speed_kph"],
             "entry_delay_s": info["entry_delay_s"],
+            "crossing_eta_s": info["crossing_eta_s"],
         }
 
 

@@ -18,7 +18,7 @@ use crate::{py_err, py_err_at};
 /// The info columns, in the order of each row of the info buffer, with the kind Python
 /// gives them: `f` float, `i` integer, `b` bool. Reward terms are unweighted (the reward is
 /// their weighted total); the run's measures are the run so far.
-pub const INFO_KEYS: [(&str, &str); 30] = [
+pub const INFO_KEYS: [(&str, &str); 31] = [
     ("reward_velocity", "f"),
     ("reward_energy", "f"),
     ("reward_time", "f"),
@@ -49,6 +49,7 @@ pub const INFO_KEYS: [(&str, &str); 30] = [
     ("entry_s", "f"),
     ("entry_speed_kph", "f"),
     ("entry_delay_s", "f"),
+    ("crossing_eta_s", "f"),
 ];
 const INFO_LEN: usize = INFO_KEYS.len();
 
@@ -149,6 +150,7 @@ impl Slot {
         self.info[18] = -1.0;
         let delay_s = world.ego_entry_delay() as f64 * DT;
         self.info[ENTRY].copy_from_slice(&[entry.cycle_second, entry.speed_kph, delay_s]);
+        self.info[ETA] = self.env.crossing_eta();
         Ok(())
     }
 
@@ -179,12 +181,15 @@ impl Slot {
             f64::from(rule_steps),
         ];
         self.info[RUN.end..ENTRY.start].copy_from_slice(&decision);
+        self.info[ETA] = self.env.crossing_eta();
     }
 }
 
 /// Where the run's measures and the entry sit in an info row (see [`INFO_KEYS`]).
 const RUN: std::ops::Range<usize> = 8..20;
 const ENTRY: std::ops::Range<usize> = 27..30;
+/// The earliest crossing from the state the call ends in ([`Env::crossing_eta`]).
+const ETA: usize = 30;
 
 fn flag(b: bool) -> f64 {
     f64::from(u8::from(b))
@@ -245,9 +250,9 @@ impl Batch {
     /// `n` environments of one configuration: `config` a TOML text (None: the spec's
     /// world), `demand` veh/h/lane (one value or one per lane), `weights` the reward
     /// weights as `velocity=2,energy=0.35` (the paper's for those not named), `stop_rule`
-    /// `paper` (None) or `arrival`.
+    /// `paper` (None) or `arrival`, `queue_start` the manager's queue start (None: on).
     #[new]
-    #[pyo3(signature = (n, camera, rules, config=None, demand=None, weights=None, entry_speed_kph=None, stop_rule=None))]
+    #[pyo3(signature = (n, camera, rules, config=None, demand=None, weights=None, entry_speed_kph=None, stop_rule=None, queue_start=None))]
     #[allow(clippy::too_many_arguments)] // Python's keywords, one per option
     fn new(
         n: usize,
@@ -258,6 +263,7 @@ impl Batch {
         weights: Option<&str>,
         entry_speed_kph: Option<(f64, f64)>,
         stop_rule: Option<&str>,
+        queue_start: Option<bool>,
     ) -> PyResult<Self> {
         if n == 0 {
             return Err(PyValueError::new_err("num_envs must be at least 1"));
@@ -277,6 +283,9 @@ impl Batch {
         }
         if let Some(rule) = stop_rule {
             cfg.stop_rule = rule.parse().map_err(py_err)?;
+        }
+        if let Some(on) = queue_start {
+            cfg.queue_start = on;
         }
         let env = Env::new(cfg).map_err(py_err)?;
         let slot = |env: Env| Slot {

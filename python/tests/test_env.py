@@ -108,23 +108,59 @@ def test_without_the_rules_the_ego_is_raw_controlled():
     assert raw["collisions"] + raw["red_light_entries"] > 0
 
 
+def _hold_speed(**options):
+    """The last info of a trip whose policy holds its speed (action 5) throughout."""
+    env = ecodrive.IntersectionEnv(camera=False, traffic_seed=1, **options)
+    env.reset()
+    while True:
+        _, _, term, trunc, info = env.step(5)
+        if term or trunc:
+            return info
+
+
 def test_the_arrival_stop_rule_lets_a_glide_through_on_green():
     # Holding 40 km/h from cycle second 18 on an empty road: the paper's stop-in-red brakes
     # the ego near the line in red; the arrival rule lets it through, just after green.
     def drive(stop_rule):
-        env = ecodrive.IntersectionEnv(
-            camera=False, scenario="C18S40", traffic_seed=1, demand=0, stop_rule=stop_rule
-        )
-        env.reset()
-        while True:
-            _, _, term, trunc, info = env.step(5)
-            if term or trunc:
-                return info
+        return _hold_speed(scenario="C18S40", demand=0, stop_rule=stop_rule)
+
     paper, arrival = drive(None), drive("arrival")
     assert drive("paper") == paper
     for info in (paper, arrival):
         assert (info["collisions"], info["red_light_entries"]) == (0, 0)
     assert arrival["travel_time_s"] < paper["travel_time_s"] - 3
+
+
+def test_the_earliest_crossing_counts_down_to_the_next_green_and_is_0_past_the_line():
+    # At the limit from the green's start the line is 36.7 s away: a flat-out arrival falls
+    # in red, so the earliest crossing is the next green's onset, 64 s after entry, while
+    # stop-in-red brakes and holds the ego (until the last second, when even flat out from
+    # its stand 2 m before the line it arrives after the onset); past the line it is 0.
+    env = ecodrive.IntersectionEnv(camera=False, scenario="C0S50", traffic_seed=1, demand=0)
+    _, info = env.reset()
+    assert info["crossing_eta_s"] == pytest.approx(64.0 - 0.02)
+    while True:
+        _, _, term, trunc, info = env.step(5)
+        if info["travel_time_s"] < 62.0:
+            assert info["travel_time_s"] + info["crossing_eta_s"] == pytest.approx(64.0)
+        if term or trunc:
+            break
+    assert term and info["crossing_eta_s"] == 0.0
+
+
+def test_queue_start_can_be_switched_off_as_training_can():
+    # Holding its speed from cycle second 30 in 900 veh/h, the ego stops behind the red's
+    # queue far from the line: queue start takes it along when the queue leaves; without it
+    # a policy that keeps a = 0 stands there until the time limit.
+    def drive(queue_start):
+        return _hold_speed(scenario="C30S50", demand=900, queue_start=queue_start)
+
+    on = drive(None)
+    assert drive(True) == on and on["completed"]
+    off = drive(False)
+    assert not off["completed"] and off["stopped_s"] > 200
+    with pytest.raises(TypeError, match="queue_start"):
+        ecodrive.IntersectionEnv(camera=False, queue_start="yes")
 
 
 @pytest.mark.parametrize(
