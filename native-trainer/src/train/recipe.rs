@@ -95,7 +95,7 @@ impl EnsembleRecipe {
             {
                 bail!(
                     "{name} is not trained for member 1's task: preset, net, reward, decision \
-                     period, discount, returns, demonstrations and stop rule must all match"
+                     period, discount, returns, demonstrations, stop rule and shaping must all match"
                 );
             }
             out.push(Member { cfg, seed: m.seed });
@@ -183,6 +183,12 @@ mod tests {
             2,
         );
         assert!(err(&other_rule).contains("member 2 (run.json, seed 5) is not trained for"));
+        let other_shaping = ensemble(
+            r#"{"recipe": "run.json", "seed": 4},
+               {"recipe": "run.json", "seed": 5, "set": ["shaping=1.2"]}"#,
+            2,
+        );
+        assert!(err(&other_shaping).contains("stop rule and shaping must all match"));
         let missing = ensemble(
             r#"{"recipe": "run.json", "seed": 4}, {"recipe": "gone.json", "seed": 5}"#,
             2,

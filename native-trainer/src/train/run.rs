@@ -261,14 +261,24 @@ impl Trainer {
     /// One decision: act, store, maybe learn. Returns the journey when an episode ended.
     pub fn step_once(&mut self) -> Result<Option<Journey>> {
         let action = self.choose()?;
-        let eta = self.env.crossing_eta();
-        let s = self.env.step(action)?;
-        let eta_next = if s.terminated {
-            0.0
-        } else {
+        // The shaping's potential is read only when the run is shaped.
+        let shaping = self.cfg.shaping > 0.0;
+        let eta = if shaping {
             self.env.crossing_eta()
+        } else {
+            0.0
         };
-        let shaped = s.reward + self.cfg.shaping * (eta - self.cfg.learn.gamma * eta_next);
+        let s = self.env.step(action)?;
+        let shaped = if shaping {
+            let eta_next = if s.terminated {
+                0.0
+            } else {
+                self.env.crossing_eta()
+            };
+            s.reward + self.cfg.shaping * (eta - self.cfg.learn.gamma * eta_next)
+        } else {
+            s.reward
+        };
         let before = self.ep.frames;
         // After the exit the ego is off the road and no frame was kept: the next state is
         // terminal and its stack is never read.
