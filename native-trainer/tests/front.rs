@@ -230,4 +230,8 @@ fn snapshots_of_a_run_go_on_the_front_and_select_copies_the_cheapest() {
         let err = String::from_utf8_lossy(&run.stderr);
         assert!(err.contains(why), "{flag} {value}: {err}");
     }
+    // The run's checkpoint alone is 6 MB: leave nothing behind in the temp dir.
+    for dir in [run, out, empty] {
+        std::fs::remove_dir_all(dir).unwrap();
+    }
 }
