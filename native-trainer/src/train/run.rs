@@ -258,27 +258,23 @@ impl Trainer {
         Ok(Action::nearest(&cmd, world.config().ego.max_accel).index())
     }
 
-    /// One decision: act, store, maybe learn. Returns the journey when an episode ended.
-    pub fn step_once(&mut self) -> Result<Option<Journey>> {
-        let action = self.choose()?;
-        // The shaping's potential is read only when the run is shaped.
-        let shaping = self.cfg.shaping > 0.0;
-        let eta = if shaping {
+    /// The shaping's potential at the current state: the earliest crossing, read only when
+    /// the run is shaped (0 otherwise, which the weight 0 multiplies anyway).
+    fn potential(&self) -> f64 {
+        if self.cfg.shaping > 0.0 {
             self.env.crossing_eta()
         } else {
             0.0
-        };
+        }
+    }
+
+    /// One decision: act, store, maybe learn. Returns the journey when an episode ended.
+    pub fn step_once(&mut self) -> Result<Option<Journey>> {
+        let action = self.choose()?;
+        let eta = self.potential();
         let s = self.env.step(action)?;
-        let shaped = if shaping {
-            let eta_next = if s.terminated {
-                0.0
-            } else {
-                self.env.crossing_eta()
-            };
-            s.reward + self.cfg.shaping * (eta - self.cfg.learn.gamma * eta_next)
-        } else {
-            s.reward
-        };
+        let eta_next = if s.terminated { 0.0 } else { self.potential() };
+        let shaped = s.reward + self.cfg.shaping * (eta - self.cfg.learn.gamma * eta_next);
         let before = self.ep.frames;
         // After the exit the ego is off the road and no frame was kept: the next state is
         // terminal and its stack is never read.
