@@ -108,6 +108,10 @@ pub struct Learning {
     /// so the network drives the same way; ensembles still keep one value to a policy.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shaping: Option<f64>,
+    /// The share of its own training episodes the teacher watched and labelled (DAgger;
+    /// absent: none, the trainer's `dagger`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dagger: Option<f64>,
 }
 
 fn paper_decision_every() -> u64 {
@@ -337,6 +341,7 @@ mod tests {
                 queue_start: Some(false),
                 stop_rule: Some(StopRule::Arrival),
                 shaping: Some(1.2),
+                dagger: Some(0.5),
             }),
             ..Manifest::new("vector", cfg, &scaling(), 1234, 11, "abc")
         };

@@ -126,6 +126,7 @@ fn batch(cfg: &TrainConfig) -> Batch {
         not_done: vec![1.0; n],
         weights: vec![1.0; n],
         demo: Vec::new(),
+        labels: Vec::new(),
     }
 }
 

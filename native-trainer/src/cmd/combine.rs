@@ -566,6 +566,7 @@ mod tests {
                 queue_start: Some(true),
                 stop_rule: rule,
                 shaping: None,
+                dagger: None,
             });
             s
         };

@@ -53,6 +53,7 @@ fn write(part: &PolicyPart, out: &Path) -> Result<()> {
             queue_start: Some(part.cfg.queue_start),
             stop_rule: Some(part.cfg.stop_rule),
             shaping: (part.cfg.shaping > 0.0).then_some(part.cfg.shaping),
+            dagger: (part.cfg.dagger > 0.0).then_some(part.cfg.dagger),
         }),
         ..Manifest::new(
             part.cfg.preset.name(),

@@ -116,8 +116,8 @@ impl CandleLearner {
         if self.cfg.imitation != 0.0 && b.demo.iter().any(|&d| d != 0.0) {
             // DQfD's large-margin term: max_a [Q(s, a) + margin (a != a_E)] - Q(s, a_E),
             // on demonstrated decisions only.
-            let margins: Vec<f32> = b
-                .actions
+            let labels: Vec<u32> = (0..n).map(|i| b.label(i)).collect();
+            let margins: Vec<f32> = labels
                 .iter()
                 .flat_map(|&ae| {
                     (0..ACTION_COUNT as u32).map(move |k| if k == ae { 0.0 } else { 1.0 })
@@ -125,7 +125,9 @@ impl CandleLearner {
                 .collect();
             let margins = Tensor::from_slice(&margins, (n, ACTION_COUNT), &self.device)?
                 .affine(self.cfg.margin, 0.0)?;
-            let j = ((all + margins)?.max(D::Minus1)? - &q)?;
+            let labels = Tensor::from_slice(&labels, (n, 1), &self.device)?;
+            let q_e = all.gather(&labels, 1)?.squeeze(1)?;
+            let j = ((all + margins)?.max(D::Minus1)? - q_e)?;
             let demo = Tensor::from_slice(&b.demo, n, &self.device)?;
             per = (per + (j * demo)?.affine(self.cfg.imitation, 0.0)?)?;
         }

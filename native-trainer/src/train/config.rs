@@ -56,6 +56,13 @@ pub struct TrainConfig {
     /// puts on a second of travel. None: GBTPA's default, 4 kJ/s.
     #[serde(default)]
     pub demo_price: Option<f64>,
+    /// DAgger (Ross, Gordon and Bagnell 2011): share of the learner's own episodes the
+    /// demonstrations' teacher watches, labelling each decision with its action at the
+    /// learner's state, which the margin loss (`learn.imitation`) then teaches: the
+    /// teacher's answer where the learner's mistakes lead, off the teacher's own path.
+    /// 0 (the default): none.
+    #[serde(default)]
+    pub dagger: f64,
     /// Range of the training trips' demand, veh/h in every lane, drawn per trip (`--set
     /// demand=[120,900]`, the stress sweep's range); None: the world's 360 veh/h.
     #[serde(default)]
@@ -209,6 +216,7 @@ impl TrainConfig {
             ("alpha", self.alpha),
             ("beta_start", self.beta_start),
             ("demo", self.demo),
+            ("dagger", self.dagger),
         ] {
             range(name, unit(v), "0..=1", v.to_string())?;
         }
@@ -234,6 +242,12 @@ impl TrainConfig {
                 v.to_string(),
             )?;
         }
+        range(
+            "dagger",
+            self.dagger == 0.0 || l.imitation > 0.0,
+            "its labels teach through the margin loss: set learn.imitation > 0",
+            self.dagger.to_string(),
+        )?;
         if let Some(p) = self.demo_price {
             range(
                 "demo_price",
@@ -323,6 +337,7 @@ impl TrainConfig {
             demo: 0.0,
             demo_driver: Teacher::Graph,
             demo_price: None,
+            dagger: 0.0,
             demand: None,
             queue_start: true,
             stop_rule: StopRule::Paper,
@@ -552,6 +567,7 @@ mod tests {
         );
         assert_eq!(cfg.stop_rule, m.stop_rule());
         assert_eq!(cfg.shaping, l.shaping.unwrap_or(0.0));
+        assert_eq!(cfg.dagger, l.dagger.unwrap_or(0.0));
     }
 
     fn manifest(path: &std::path::Path) -> ecodrive_core::network::Manifest {

@@ -73,13 +73,22 @@ pub struct Batch {
     /// transitions, gamma^(n-1) for n-step ones.
     pub not_done: Vec<f32>,
     pub weights: Vec<f32>,
-    /// 1 for a demonstrated decision (the imitation loss applies), else 0; empty: none.
+    /// 1 for a demonstrated or labelled decision (the imitation loss applies), else 0;
+    /// empty: none.
     pub demo: Vec<f32>,
+    /// The action the imitation loss teaches per transition (a watching teacher's label,
+    /// else the taken action); empty: the taken actions.
+    pub labels: Vec<u32>,
 }
 
 impl Batch {
     pub fn len(&self) -> usize {
         self.actions.len()
+    }
+
+    /// The action the imitation loss teaches at transition `i`.
+    pub fn label(&self, i: usize) -> u32 {
+        self.labels.get(i).copied().unwrap_or(self.actions[i])
     }
 }
 

@@ -114,7 +114,8 @@ fn same_task(a: &TrainConfig, b: &TrainConfig) -> bool {
         && (a.learn.gamma, a.learn.imitation, a.learn.margin)
             == (b.learn.gamma, b.learn.imitation, b.learn.margin)
         && a.n_step == b.n_step
-        && (a.demo, a.demo_driver, a.demo_price) == (b.demo, b.demo_driver, b.demo_price)
+        && (a.demo, a.demo_driver, a.demo_price, a.dagger)
+            == (b.demo, b.demo_driver, b.demo_price, b.dagger)
         && a.stop_rule == b.stop_rule
         && a.shaping == b.shaping
 }

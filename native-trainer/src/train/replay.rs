@@ -8,7 +8,7 @@
 use std::collections::VecDeque;
 
 use anyhow::{Context, bail};
-use ecodrive_core::agent::STACK;
+use ecodrive_core::agent::{ACTION_COUNT, STACK};
 use ecodrive_core::camera::Input;
 use ecodrive_core::ego::sensors::OBS_LEN;
 use rand::RngExt;
@@ -42,6 +42,10 @@ pub struct Transition {
     pub steps: u8,
     /// A baseline's decision (a demonstration), not the learner's.
     pub demo: bool,
+    /// A watching teacher's action at this state, where the learner drove (DAgger,
+    /// `TrainConfig::dagger`): what the margin loss teaches here.
+    #[serde(default)]
+    pub expert: Option<u8>,
 }
 
 impl Transition {
@@ -240,8 +244,10 @@ impl Replay {
             }
             w.u8(t.action);
             w.f32(t.reward);
-            // Flags: bit 0 terminal, bit 1 demonstration (older checkpoints: 0 or 1).
-            w.u8(u8::from(t.terminal) | (u8::from(t.demo) << 1));
+            // Flags: bit 0 terminal, bit 1 demonstration, bit 2 a watching teacher's label,
+            // its action in bits 4-7 (older checkpoints: bits 0 and 1 only).
+            let label = t.expert.map_or(0, |a| 4 | (a << 4));
+            w.u8(u8::from(t.terminal) | (u8::from(t.demo) << 1) | label);
             w.u8(t.steps);
         }
         for p in self.tree.leaves() {
@@ -274,7 +280,8 @@ impl Replay {
                 *v = r.f32()?;
             }
             let (action, reward, flags) = (r.u8()?, r.f32()?, r.u8()?);
-            if flags > 3 {
+            let expert = (flags & 4 != 0).then_some(flags >> 4);
+            if flags & 8 != 0 || expert.is_some_and(|a| usize::from(a) >= ACTION_COUNT) {
                 bail!("replay: transition flags {flags:#x}");
             }
             items.push(Transition {
@@ -287,6 +294,7 @@ impl Replay {
                 terminal: flags & 1 != 0,
                 steps: r.u8()?,
                 demo: flags & 2 != 0,
+                expert,
             });
             if !(1..=64).contains(&items[items.len() - 1].steps) {
                 bail!(
@@ -331,6 +339,7 @@ mod tests {
             terminal: false,
             steps: 1,
             demo: r > 2.0,
+            expert: (r > 1.0).then_some(7),
         }
     }
 

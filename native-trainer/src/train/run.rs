@@ -77,6 +77,10 @@ pub struct Episode {
     /// A baseline drives it (`TrainConfig::demo`); its actions are the baseline's.
     #[serde(default)]
     pub demo: bool,
+    /// The learner drives it and the teacher watches, labelling each decision
+    /// (`TrainConfig::dagger`).
+    #[serde(default)]
+    pub watched: bool,
     /// Physics steps driven by each mode so far, indexed by [`Mode::index`].
     #[serde(default)]
     pub mode_steps: [u32; Mode::ALL.len()],
@@ -87,8 +91,18 @@ pub struct Episode {
 /// traffic and the entry use streams 0 and 1), so it is the same on resume and does not
 /// move the exploration's random numbers.
 pub fn is_demo(episode_seed: u64, share: f64) -> bool {
+    drawn(episode_seed, share, 4)
+}
+
+/// Whether the teacher watches learner episode `episode_seed`, for a run whose `dagger`
+/// share is `share`: as [`is_demo`], from stream 5.
+pub fn is_watched(episode_seed: u64, share: f64) -> bool {
+    drawn(episode_seed, share, 5)
+}
+
+fn drawn(episode_seed: u64, share: f64, stream: u64) -> bool {
     let mut rng = ChaCha8Rng::seed_from_u64(episode_seed);
-    rng.set_stream(4);
+    rng.set_stream(stream);
     share > 0.0 && rng.random::<f64>() < share
 }
 
@@ -107,7 +121,8 @@ pub struct Trainer {
     pub(super) obs: Obs,
     pub journeys: Vec<Journey>,
     pub last_loss: Option<f32>,
-    /// The baseline driving the running episode, when it is a demonstration.
+    /// The baseline driving the running episode, when it is a demonstration, or watching
+    /// it (DAgger).
     teacher: Option<Box<dyn Policy>>,
 }
 
@@ -147,6 +162,7 @@ impl Trainer {
                 v_sum: 0.0,
                 pending: Vec::new(),
                 demo: false,
+                watched: false,
                 mode_steps: [0; Mode::ALL.len()],
             },
             obs: Obs {
@@ -175,7 +191,8 @@ impl Trainer {
     fn start_episode(&mut self) -> Result<()> {
         let seed = episode_seed(self.seed, self.episodes);
         let demo = is_demo(seed, self.cfg.demo);
-        self.teacher = self.teacher_for(demo)?;
+        let watched = !demo && is_watched(seed, self.cfg.dagger);
+        self.teacher = self.teacher_for(demo || watched)?;
         self.obs = self.env.reset(seed, None)?;
         let frames = match self.env.camera() {
             Some(cam) => [self.replay.push_frame(cam.input()); STACK],
@@ -190,14 +207,15 @@ impl Trainer {
             v_sum: 0.0,
             pending: Vec::new(),
             demo,
+            watched,
             mode_steps: [0; Mode::ALL.len()],
         };
         Ok(())
     }
 
-    /// A fresh baseline for a demonstration episode.
-    fn teacher_for(&self, demo: bool) -> Result<Option<Box<dyn Policy>>> {
-        if !demo {
+    /// A fresh baseline for a demonstrated or watched episode.
+    fn teacher_for(&self, taught: bool) -> Result<Option<Box<dyn Policy>>> {
+        if !taught {
             return Ok(None);
         }
         let world = &self.env.config().world;
@@ -218,13 +236,19 @@ impl Trainer {
     /// Re-runs the current episode's recorded actions (resume): the environment and its
     /// camera end exactly where they were; no frames are stored again.
     pub(super) fn replay_episode(&mut self) -> Result<()> {
-        self.teacher = self.teacher_for(self.ep.demo)?;
+        self.teacher = self.teacher_for(self.ep.demo || self.ep.watched)?;
         self.obs = self.env.reset(self.ep.seed, None)?;
         for k in 0..self.ep.actions.len() {
             let a = self.ep.actions[k];
-            // The baseline sees every decision again, so it continues where it was.
-            if self.teacher.is_some() && self.demonstrate()? != usize::from(a) {
-                bail!("the checkpoint's demonstration does not match its re-simulated baseline");
+            // The baseline sees every decision again, so it continues where it was (a
+            // watching one's labels are in the pending transitions).
+            if self.teacher.is_some() {
+                let taught = self.demonstrate()?;
+                if self.ep.demo && taught != usize::from(a) {
+                    bail!(
+                        "the checkpoint's demonstration does not match its re-simulated baseline"
+                    );
+                }
             }
             self.obs = self.env.step(usize::from(a))?.obs;
         }
@@ -238,7 +262,7 @@ impl Trainer {
     }
 
     fn choose(&mut self) -> Result<usize> {
-        if self.teacher.is_some() {
+        if self.ep.demo {
             return self.demonstrate();
         }
         let eps = self.cfg.epsilon(self.step);
@@ -248,11 +272,11 @@ impl Trainer {
         self.learner.greedy(&self.obs)
     }
 
-    /// The demonstrating baseline's action for the pending decision: the nearest to its
+    /// The teaching baseline's action for the pending decision: the nearest to its
     /// command at the decision's first physics step.
     fn demonstrate(&mut self) -> Result<usize> {
         let (Some(teacher), Some(world)) = (self.teacher.as_mut(), self.env.world()) else {
-            bail!("no demonstration is running");
+            bail!("no teacher is running");
         };
         let cmd = teacher.act(world)?;
         Ok(Action::nearest(&cmd, world.config().ego.max_accel).index())
@@ -270,6 +294,11 @@ impl Trainer {
 
     /// One decision: act, store, maybe learn. Returns the journey when an episode ended.
     pub fn step_once(&mut self) -> Result<Option<Journey>> {
+        let expert = if self.ep.watched {
+            Some(self.demonstrate()? as u8)
+        } else {
+            None
+        };
         let action = self.choose()?;
         let eta = self.potential();
         let s = self.env.step(action)?;
@@ -297,6 +326,7 @@ impl Trainer {
             terminal: s.terminated,
             steps: 1,
             demo: self.ep.demo,
+            expert,
         });
         self.store(done);
         self.ep.actions.push(action as u8);
@@ -395,6 +425,7 @@ impl Trainer {
             not_done: Vec::with_capacity(n),
             weights,
             demo: Vec::with_capacity(n),
+            labels: Vec::with_capacity(n),
         };
         let gamma = self.cfg.learn.gamma;
         for (k, &slot) in slots.iter().enumerate() {
@@ -412,7 +443,12 @@ impl Trainer {
             b.next_vectors.extend(t.next_vectors.iter().flatten());
             b.actions.push(u32::from(t.action));
             b.rewards.push(t.reward);
-            b.demo.push(if t.demo { 1.0 } else { 0.0 });
+            b.demo.push(if t.demo || t.expert.is_some() {
+                1.0
+            } else {
+                0.0
+            });
+            b.labels.push(u32::from(t.expert.unwrap_or(t.action)));
             // The learner bootstraps with gamma * not_done: an n-step return's gamma^n.
             b.not_done.push(if t.terminal {
                 0.0

@@ -368,6 +368,8 @@ fn settings_are_set_by_name_and_bad_ones_are_refused_by_name() {
         ("demo_price=-1", "demo_price = -1"),
         ("demo_price=NaN", "demo_price"),
         ("demo_driver=idm,demo_price=4000", "IDM plans nothing"),
+        ("dagger=1.5", "dagger = 1.5"),
+        ("dagger=0.5", "learn.imitation > 0"),
     ] {
         let err = format!("{:#}", smoke(100).with_sets(&[set.into()]).unwrap_err());
         assert!(err.contains(want), "{set}: {err}");
@@ -568,4 +570,77 @@ fn the_crossing_shaping_telescopes_along_each_trip_and_changes_nothing_else() {
     std::fs::remove_dir_all(&dir).ok();
     let err = plain_cfg.with_sets(&["shaping=-1".into()]).unwrap_err();
     assert!(format!("{err:#}").contains("shaping"), "{err:#}");
+}
+
+/// DAgger: in a watched episode the learner drives (while nothing is learned its actions
+/// are an unwatched run's) and each stored decision carries the teacher's action at the
+/// learner's own state, the label a GBTPA riding along the same trip gives; demonstrations
+/// carry none; a run resumed inside a watched episode ends exactly where an uninterrupted
+/// one does; the exported manifest records the share.
+#[test]
+fn a_watching_teacher_labels_the_learners_own_decisions_and_resumes_exactly() {
+    use ecodrive_core::agent::{Action, Env};
+    use ecodrive_core::baselines::GraphPolicy;
+    use ecodrive_core::policy::Policy;
+
+    let dev = Device::Cpu;
+    let plain_cfg = smoke(1200)
+        .with_sets(&["decision_every=12,observe=1200,replay=2000,n_step=3".into()])
+        .unwrap()
+        .with_sets(&["learn.imitation=1".into()])
+        .unwrap();
+    let watched_cfg = plain_cfg.clone().with_sets(&["dagger=1".into()]).unwrap();
+    let mut plain = Trainer::new(plain_cfg, 6, &dev).unwrap();
+    let mut watched = Trainer::new(watched_cfg.clone(), 6, &dev).unwrap();
+    finish(&mut plain);
+    finish(&mut watched);
+    assert_eq!(plain.journeys, watched.journeys);
+    assert!(watched.journeys.len() >= 2, "{}", watched.journeys.len());
+    // The labels, re-derived by a GBTPA watching each trip decision by decision.
+    let mut env = Env::new(watched_cfg.env()).unwrap();
+    let (mut i, mut differ) = (0, 0);
+    for j in &watched.journeys {
+        env.reset(episode_seed(6, j.episode), None).unwrap();
+        let world = env.world().unwrap();
+        let mut teacher = GraphPolicy::new(world.config()).unwrap();
+        let max_accel = world.config().ego.max_accel;
+        while i < j.step as usize {
+            let (a, b) = (plain.replay().get(i), watched.replay().get(i));
+            assert_eq!((a.action, a.expert, b.demo), (b.action, None, false));
+            let cmd = teacher.act(env.world().unwrap()).unwrap();
+            let label = Action::nearest(&cmd, max_accel).index() as u8;
+            assert_eq!(b.expert, Some(label), "decision {i}");
+            differ += usize::from(label != b.action);
+            env.step(usize::from(b.action)).unwrap();
+            i += 1;
+        }
+    }
+    assert!(
+        differ > 0,
+        "the labels are the teacher's, not the actions taken"
+    );
+    // Resumed inside a watched episode (with labelled decisions still pending).
+    let mut first = Trainer::new(watched_cfg.clone(), 6, &dev).unwrap();
+    while first.step < 500 || first.ep.pending.is_empty() {
+        first.step_once().unwrap();
+    }
+    assert!(first.ep.watched && first.ep.pending.iter().all(|t| t.expert.is_some()));
+    let bytes = checkpoint::to_bytes(&first).unwrap();
+    let mut resumed = checkpoint::from_bytes(&bytes, &dev).unwrap();
+    finish(&mut resumed);
+    assert_same_run(&resumed, &watched);
+    // Demonstrations are the teacher's own decisions: nothing to label.
+    let demo_cfg = watched_cfg.clone().with_sets(&["demo=1".into()]).unwrap();
+    let mut demo = Trainer::new(demo_cfg.with_steps(200), 6, &dev).unwrap();
+    finish(&mut demo);
+    assert!((0..demo.replay().len()).all(|i| {
+        let t = demo.replay().get(i);
+        t.demo && t.expert.is_none()
+    }));
+    let dir = std::env::temp_dir().join(format!("ecodrive-dagger-{}", std::process::id()));
+    crate::cmd::export::write_policy(&watched, &dir).unwrap();
+    let text = std::fs::read_to_string(dir.join("manifest.json")).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    let m = ecodrive_core::network::Manifest::from_json(&text).unwrap();
+    assert_eq!(m.learning.unwrap().dagger, Some(1.0));
 }

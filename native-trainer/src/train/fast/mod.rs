@@ -236,7 +236,17 @@ impl FastLearner {
             "the batch's demonstration flags ({}) do not match its {n} transitions",
             b.demo.len()
         );
-        if let Some(a) = b.actions.iter().find(|&&a| a as usize >= ACTION_COUNT) {
+        ensure!(
+            b.labels.is_empty() || b.labels.len() == n,
+            "the batch's imitation labels ({}) do not match its {n} transitions",
+            b.labels.len()
+        );
+        if let Some(a) = b
+            .actions
+            .iter()
+            .chain(&b.labels)
+            .find(|&&a| a as usize >= ACTION_COUNT)
+        {
             bail!("action {a} is out of range 0..{ACTION_COUNT}");
         }
         Ok(n)

@@ -93,7 +93,7 @@ impl Shard {
                 let row = &q[k * ACTION_COUNT..(k + 1) * ACTION_COUNT];
                 (
                     demo * b.weights[i],
-                    margin_loss(row, b.actions[i] as usize, margin),
+                    margin_loss(row, b.label(i) as usize, margin),
                 )
             })
         };
@@ -118,7 +118,7 @@ impl Shard {
                 self.dq[a] = -b.weights[i] * d.clamp(-1.0, 1.0) * scale;
                 if let Some((w, (_, best))) = imitate(k) {
                     self.dq[k * ACTION_COUNT + best] += w * scale;
-                    self.dq[a] -= w * scale;
+                    self.dq[k * ACTION_COUNT + b.label(i) as usize] -= w * scale;
                 }
             }
             self.grads.resize(lay.len, 0.0);

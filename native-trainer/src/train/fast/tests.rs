@@ -34,6 +34,12 @@ fn batch(n: usize, camera: bool, seed: u64) -> Batch {
         not_done: (0..n).map(|i| if i % 4 == 0 { 0.0 } else { 1.0 }).collect(),
         weights: floats(n, 0.2, 1.0),
         demo: (0..n).map(|i| if i % 3 == 1 { 1.0 } else { 0.0 }).collect(),
+        // Every other imitated decision is labelled with another action than its own (a
+        // watching teacher's, DAgger). Some offsets walk the three Adam steps below onto a
+        // ReLU's kink in the smoke network, where the learners' roundings fall either side.
+        labels: (0..n as u32)
+            .map(|i| (i * 5 + if i % 6 == 4 { 5 } else { 0 }) % ACTION_COUNT as u32)
+            .collect(),
     }
 }
 
@@ -173,6 +179,8 @@ fn malformed_batches_are_refused() {
     );
     refused(|b| b.actions[2] = 13, "action 13");
     refused(|b| b.demo.push(1.0), "demonstration flags");
+    refused(|b| b.labels.push(1), "imitation labels");
+    refused(|b| b.labels[1] = 13, "action 13");
     refused(|b| b.rewards[0] = f32::NAN, "not finite");
     let after = fast.online_map().unwrap();
     for (k, v) in &before {
@@ -180,17 +188,22 @@ fn malformed_batches_are_refused() {
     }
 }
 
-/// DQfD's margin loss teaches the demonstrated actions: on demonstrated terminal decisions
-/// worth nothing, the greedy action becomes the demonstrated one in every state, by at
-/// least most of the margin; without the loss the other actions are never pushed down.
+/// DQfD's margin loss teaches the labelled actions: on imitated terminal decisions worth
+/// nothing, the greedy action becomes the label in every state (the demonstrated action,
+/// or a watching teacher's where it differs from the action taken), by at least most of
+/// the margin; without the loss the other actions are never pushed down.
 #[test]
-fn the_margin_loss_makes_the_demonstrated_action_greedy() {
+fn the_margin_loss_makes_the_labelled_action_greedy() {
     let net = Preset::Vector.net();
     let mut b = batch(16, false, 7);
     b.rewards.fill(0.0);
     b.not_done.fill(0.0);
     b.weights.fill(1.0);
     b.demo.fill(1.0);
+    b.labels = (0..16)
+        .map(|k| (b.actions[k] + (k as u32 % 2) * (1 + k as u32 % 5)) % ACTION_COUNT as u32)
+        .collect();
+    assert!((0..16).any(|k| b.label(k) != b.actions[k]));
     let imitated = |imitation: f64| {
         let cfg = LearnConfig {
             imitation,
@@ -204,7 +217,7 @@ fn the_margin_loss_makes_the_demonstrated_action_greedy() {
         (0..16)
             .filter(|&k| {
                 let row = &q[k * ACTION_COUNT..(k + 1) * ACTION_COUNT];
-                let a = b.actions[k] as usize;
+                let a = b.label(k) as usize;
                 (0..ACTION_COUNT).all(|j| j == a || row[j] < row[a] - 0.5)
             })
             .count()
