@@ -79,6 +79,29 @@ fn averages_and_ensembles_are_policies_the_evaluation_runs() {
         (members[0]["seed"].as_u64(), members[1]["seed"].as_u64()),
         (Some(1), Some(2))
     );
+    // Split again, its members are the folders it was made of.
+    let split = temp("split");
+    assert_ok(&ecodrive(
+        "ensemble",
+        &["--split", &s(&ens), "--out", &s(&split)],
+    ));
+    for (i, part) in [&avg, &b].into_iter().enumerate() {
+        let member = split.join(format!("member{i}"));
+        assert_eq!(weights(&member), weights(part), "member {i}");
+        for key in ["seed", "steps", "averaged"] {
+            assert_eq!(
+                manifest(&member)[key],
+                manifest(part)[key],
+                "member {i}: {key}"
+            );
+        }
+    }
+    refused(
+        "ensemble",
+        &["--split", &s(&b), "--out", &s(&split)],
+        "not an ensemble",
+    );
+    std::fs::remove_dir_all(&split).ok();
 
     // Both drive the paper's runs beside networks as trained.
     let out = temp("front");

@@ -22,7 +22,7 @@ use crate::train::{Trainer, checkpoint};
 pub struct Args {
     /// Policy folders (policy.safetensors + manifest.json) of one network shape, trained
     /// for one task; at least two.
-    #[arg(required_unless_present = "recipe", num_args = 2..)]
+    #[arg(required_unless_present_any = ["recipe", "split"], num_args = 2..)]
     pub policies: Vec<PathBuf>,
     /// An ensemble recipe (`recipes/shipped.json`) instead: train its member runs in
     /// OUT/member{i}/train (continuing any that stopped, skipping finished ones), average
@@ -34,8 +34,13 @@ pub struct Args {
     /// this number or the machine's cores); the cores by default.
     #[arg(long, requires = "recipe")]
     pub jobs: Option<usize>,
+    /// An ensemble's policy folder (`www/policy`) to take apart instead: each member's
+    /// network as a policy folder of its own, OUT/member{i}, under its own training seed,
+    /// steps and averaged snapshots.
+    #[arg(long, value_name = "ENSEMBLE", conflicts_with_all = ["policies", "recipe"])]
+    pub split: Option<PathBuf>,
     /// Folder for the ensemble's policy.safetensors and manifest.json, or with `--recipe`
-    /// for the member runs and the policy.
+    /// for the member runs and the policy, or with `--split` for the members' folders.
     #[arg(long)]
     pub out: PathBuf,
 }
@@ -98,6 +103,21 @@ pub fn run_average(args: AverageArgs) -> Result<()> {
 }
 
 pub fn run_ensemble(args: Args) -> Result<()> {
+    if let Some(dir) = &args.split {
+        let loaded = load(std::slice::from_ref(dir))?;
+        let members = split(&loaded[0])?;
+        for (i, (manifest, tensors)) in members.iter().enumerate() {
+            write(&args.out.join(format!("member{i}")), manifest, tensors)?;
+        }
+        eprintln!(
+            "{} members of {} -> {}/member{{0..{}}}",
+            members.len(),
+            dir.display(),
+            args.out.display(),
+            members.len() - 1
+        );
+        return Ok(());
+    }
     match &args.recipe {
         None => run(&args.policies, &args.out, ensemble, None),
         Some(recipe) => run_recipe(recipe, args.jobs, &args.out),
@@ -415,6 +435,44 @@ fn ensemble(loaded: &[Loaded]) -> Result<(Manifest, Tensors)> {
     Ok((manifest, tensors))
 }
 
+/// An ensemble's members, each as the policy it was before `ensemble` joined them: its
+/// tensors without the `member{i}.` prefix, under the ensemble's manifest with the
+/// member's own seed, steps, averaged snapshots and queue start (and no recipe: a member
+/// alone is not the recipe's policy).
+fn split(l: &Loaded) -> Result<Vec<(Manifest, Tensors)>> {
+    let Some(members) = &l.manifest.ensemble else {
+        bail!(
+            "{} is one network, not an ensemble: nothing to split",
+            l.dir.display()
+        );
+    };
+    members
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            let prefix = format!("member{i}.");
+            let tensors: Tensors = l
+                .tensors
+                .iter()
+                .filter_map(|(name, t)| Some((name.strip_prefix(&prefix)?.to_string(), t.clone())))
+                .collect();
+            let manifest = Manifest {
+                seed: m.seed,
+                steps: m.steps,
+                averaged: m.averaged.clone(),
+                ensemble: None,
+                recipe: None,
+                learning: l.manifest.learning.clone().map(|learning| Learning {
+                    queue_start: m.queue_start,
+                    ..learning
+                }),
+                ..l.manifest.clone()
+            };
+            Ok((manifest, tensors))
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -511,6 +569,27 @@ mod tests {
             each[0], each[1],
             "the members differ, so the mean is a test"
         );
+        // Split, each member is the policy it was: its manifest and tensors, Q-values alike.
+        let ens = Loaded {
+            dir: PathBuf::from("e"),
+            manifest: manifest.clone(),
+            tensors: tensors.clone(),
+        };
+        let parts = split(&ens).unwrap();
+        assert_eq!(parts.len(), 2);
+        for ((m, t), l) in parts.iter().zip(&loaded) {
+            assert_eq!(m, &l.manifest);
+            assert_eq!(sorted_names(t), sorted_names(&l.tensors));
+            for (name, v) in t {
+                assert_eq!(values(v), values(&l.tensors[name]), "{name}");
+            }
+            assert_eq!(
+                q_of(travelled(m, t)),
+                q_of(travelled(&l.manifest, &l.tensors))
+            );
+        }
+        let err = split(&loaded[0]).unwrap_err();
+        assert!(err.to_string().contains("not an ensemble"), "{err}");
         // An ensemble does not nest, and averaging wants one run's snapshots.
         let nested = Loaded {
             dir: PathBuf::from("e"),
