@@ -86,7 +86,7 @@ fn averages_and_ensembles_are_policies_the_evaluation_runs() {
         &["--split", &s(&ens), "--out", &s(&split)],
     ));
     for (i, part) in [&avg, &b].into_iter().enumerate() {
-        let member = split.join(format!("member{i}"));
+        let member = split.join(format!("member{}", i + 1));
         assert_eq!(weights(&member), weights(part), "member {i}");
         for key in ["seed", "steps", "averaged"] {
             assert_eq!(

@@ -35,8 +35,9 @@ pub struct Args {
     #[arg(long, requires = "recipe")]
     pub jobs: Option<usize>,
     /// An ensemble's policy folder (`www/policy`) to take apart instead: each member's
-    /// network as a policy folder of its own, OUT/member{i}, under its own training seed,
-    /// steps and averaged snapshots.
+    /// network as a policy folder of its own, OUT/member1, OUT/member2... (numbered as
+    /// `--recipe` numbers its runs), under its own training seed, steps and averaged
+    /// snapshots.
     #[arg(long, value_name = "ENSEMBLE", conflicts_with_all = ["policies", "recipe"])]
     pub split: Option<PathBuf>,
     /// Folder for the ensemble's policy.safetensors and manifest.json, or with `--recipe`
@@ -107,14 +108,18 @@ pub fn run_ensemble(args: Args) -> Result<()> {
         let loaded = load(std::slice::from_ref(dir))?;
         let members = split(&loaded[0])?;
         for (i, (manifest, tensors)) in members.iter().enumerate() {
-            write(&args.out.join(format!("member{i}")), manifest, tensors)?;
+            write(
+                &args.out.join(format!("member{}", i + 1)),
+                manifest,
+                tensors,
+            )?;
         }
         eprintln!(
-            "{} members of {} -> {}/member{{0..{}}}",
+            "{} members of {} -> {}/member1..{}",
             members.len(),
             dir.display(),
             args.out.display(),
-            members.len() - 1
+            members.len()
         );
         return Ok(());
     }
