@@ -415,6 +415,7 @@ impl TrainConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::train::recipe::EnsembleRecipe;
 
     #[test]
     fn epsilon_falls_linearly_then_stays_and_beta_anneals_to_one() {
@@ -570,6 +571,23 @@ mod tests {
         assert_eq!(cfg.dagger, l.dagger.unwrap_or(0.0));
     }
 
+    /// The ensemble recipe at `path` built the policy whose manifest is at `kept` (relative
+    /// to the recipes): every member, in order, is the run the manifest lists, averaged
+    /// over the snapshots it lists.
+    fn assert_ensemble_of(path: &std::path::Path, kept: &str) {
+        let (recipe, members) = EnsembleRecipe::read(path).unwrap();
+        let policy = manifest(&path.parent().unwrap().join(kept));
+        let listed = policy.ensemble.as_ref().expect("the policy is an ensemble");
+        assert_eq!(listed.len(), members.len());
+        for (m, l) in members.iter().zip(listed) {
+            assert_trained_with(&m.cfg, &policy);
+            assert_eq!((l.seed, l.steps), (m.seed, m.cfg.steps));
+            let averaged = m.averaged_steps(recipe.average_last);
+            assert_eq!(l.averaged.as_deref(), Some(&averaged[..]));
+            assert_eq!(l.queue_start, Some(m.cfg.queue_start));
+        }
+    }
+
     fn manifest(path: &std::path::Path) -> ecodrive_core::network::Manifest {
         let text = std::fs::read_to_string(path).unwrap();
         ecodrive_core::network::Manifest::from_json(&text).unwrap()
@@ -579,7 +597,7 @@ mod tests {
     /// it replaced are what their recipes train.
     #[test]
     fn the_recipes_in_the_repository_are_valid_and_made_the_policies_kept() {
-        use super::super::recipe::{EnsembleRecipe, is_ensemble};
+        use super::super::recipe::is_ensemble;
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../recipes");
         let mut n = 0;
         for entry in std::fs::read_dir(&dir).unwrap() {
@@ -599,20 +617,13 @@ mod tests {
         // the run the manifest lists, averaged over the snapshots it lists.
         let makefile = std::fs::read_to_string(dir.join("../Makefile")).unwrap();
         assert!(makefile.contains("EXPERIMENT_RECIPE ?= recipes/shipped.json\n"));
-        let (recipe, members) = EnsembleRecipe::read(&dir.join("shipped.json")).unwrap();
-        let shipped = manifest(&dir.join("../www/policy/manifest.json"));
-        let listed = shipped
-            .ensemble
-            .as_ref()
-            .expect("the shipped policy is an ensemble");
-        assert_eq!(listed.len(), members.len());
-        for (m, l) in members.iter().zip(listed) {
-            assert_trained_with(&m.cfg, &shipped);
-            assert_eq!((l.seed, l.steps), (m.seed, m.cfg.steps));
-            let averaged = m.averaged_steps(recipe.average_last);
-            assert_eq!(l.averaged.as_deref(), Some(&averaged[..]));
-            assert_eq!(l.queue_start, Some(m.cfg.queue_start));
-        }
+        assert_ensemble_of(&dir.join("shipped.json"), "../www/policy/manifest.json");
+        // The ensemble at IDM's pace, kept with its evaluation (docs/training.md, "The
+        // front's fast end").
+        assert_ensemble_of(
+            &dir.join("fast.json"),
+            "../docs/training/fast-ensemble/manifest.json",
+        );
 
         // The camera policy shipped until the nineteenth session, kept with its run's
         // files: its recipe's run with training seed 1, its last snapshot.
