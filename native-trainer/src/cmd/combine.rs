@@ -104,29 +104,28 @@ pub fn run_average(args: AverageArgs) -> Result<()> {
 }
 
 pub fn run_ensemble(args: Args) -> Result<()> {
-    if let Some(dir) = &args.split {
-        let loaded = load(std::slice::from_ref(dir))?;
-        let members = split(&loaded[0])?;
-        for (i, (manifest, tensors)) in members.iter().enumerate() {
-            write(
-                &args.out.join(format!("member{}", i + 1)),
-                manifest,
-                tensors,
-            )?;
-        }
-        eprintln!(
-            "{} members of {} -> {}/member1..{}",
-            members.len(),
-            dir.display(),
-            args.out.display(),
-            members.len()
-        );
-        return Ok(());
+    match (&args.recipe, &args.split) {
+        (Some(recipe), _) => run_recipe(recipe, args.jobs, &args.out),
+        (None, Some(dir)) => run_split(dir, &args.out),
+        (None, None) => run(&args.policies, &args.out, ensemble, None),
     }
-    match &args.recipe {
-        None => run(&args.policies, &args.out, ensemble, None),
-        Some(recipe) => run_recipe(recipe, args.jobs, &args.out),
+}
+
+/// Writes an ensemble's members as policy folders `out/member1`, `out/member2`...
+fn run_split(dir: &Path, out: &Path) -> Result<()> {
+    let loaded = load(&[dir.to_path_buf()])?;
+    let members = split(&loaded[0])?;
+    for (i, (manifest, tensors)) in members.iter().enumerate() {
+        write(&out.join(format!("member{}", i + 1)), manifest, tensors)?;
     }
+    eprintln!(
+        "{} members of {} -> {}/member1..{}",
+        members.len(),
+        dir.display(),
+        out.display(),
+        members.len()
+    );
+    Ok(())
 }
 
 /// Trains, averages and ensembles an ensemble recipe's members under `out`.
@@ -451,7 +450,7 @@ fn split(l: &Loaded) -> Result<Vec<(Manifest, Tensors)>> {
             l.dir.display()
         );
     };
-    members
+    Ok(members
         .iter()
         .enumerate()
         .map(|(i, m)| {
@@ -473,9 +472,9 @@ fn split(l: &Loaded) -> Result<Vec<(Manifest, Tensors)>> {
                 }),
                 ..l.manifest.clone()
             };
-            Ok((manifest, tensors))
+            (manifest, tensors)
         })
-        .collect()
+        .collect())
 }
 
 #[cfg(test)]

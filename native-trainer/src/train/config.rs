@@ -415,7 +415,7 @@ impl TrainConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::recipe::EnsembleRecipe;
+    use crate::train::recipe::{EnsembleRecipe, is_ensemble};
 
     #[test]
     fn epsilon_falls_linearly_then_stays_and_beta_anneals_to_one() {
@@ -597,7 +597,6 @@ mod tests {
     /// it replaced are what their recipes train.
     #[test]
     fn the_recipes_in_the_repository_are_valid_and_made_the_policies_kept() {
-        use super::super::recipe::is_ensemble;
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../recipes");
         let mut n = 0;
         for entry in std::fs::read_dir(&dir).unwrap() {

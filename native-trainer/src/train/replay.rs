@@ -281,7 +281,11 @@ impl Replay {
             }
             let (action, reward, flags) = (r.u8()?, r.f32()?, r.u8()?);
             let expert = (flags & 4 != 0).then_some(flags >> 4);
-            if flags & 8 != 0 || expert.is_some_and(|a| usize::from(a) >= ACTION_COUNT) {
+            let valid = match expert {
+                None => flags <= 3,
+                Some(a) => flags & 8 == 0 && usize::from(a) < ACTION_COUNT,
+            };
+            if !valid {
                 bail!("replay: transition flags {flags:#x}");
             }
             items.push(Transition {
@@ -406,5 +410,44 @@ mod tests {
         m.write(&mut w);
         let back = Replay::read(&mut Reader::new(&w.into_inner())).unwrap();
         assert_eq!(back, m);
+    }
+
+    /// A transition's flags byte holds its ends, demonstration and label; a byte no writer
+    /// makes (a label out of range, a stray bit) is refused by name.
+    #[test]
+    fn a_labelled_transition_round_trips_and_bad_flags_are_refused() {
+        let bytes = |expert: Option<u8>| {
+            let mut m = Replay::new(2, 0.6);
+            m.push(
+                Transition {
+                    expert,
+                    ..tr([0; 4], [0; 4], 0.0)
+                },
+                0,
+            );
+            let mut w = Writer::default();
+            m.write(&mut w);
+            (m, w.into_inner())
+        };
+        let (plain, unlabelled) = bytes(None);
+        let (labelled, with_label) = bytes(Some(12));
+        assert_eq!(
+            Replay::read(&mut Reader::new(&with_label)).unwrap(),
+            labelled
+        );
+        assert_eq!(Replay::read(&mut Reader::new(&unlabelled)).unwrap(), plain);
+        let at = (0..with_label.len())
+            .find(|&i| with_label[i] != unlabelled[i])
+            .expect("the label is written");
+        assert_eq!(with_label[at], 4 | (12 << 4));
+        for bad in [0x30, 4 | (13 << 4), 8] {
+            let mut spoiled = with_label.clone();
+            spoiled[at] = bad;
+            let err = Replay::read(&mut Reader::new(&spoiled)).unwrap_err();
+            assert!(
+                err.to_string().contains("transition flags"),
+                "{bad:#x}: {err}"
+            );
+        }
     }
 }

@@ -77,10 +77,6 @@ pub struct Episode {
     /// A baseline drives it (`TrainConfig::demo`); its actions are the baseline's.
     #[serde(default)]
     pub demo: bool,
-    /// The learner drives it and the teacher watches, labelling each decision
-    /// (`TrainConfig::dagger`).
-    #[serde(default)]
-    pub watched: bool,
     /// Physics steps driven by each mode so far, indexed by [`Mode::index`].
     #[serde(default)]
     pub mode_steps: [u32; Mode::ALL.len()],
@@ -162,7 +158,6 @@ impl Trainer {
                 v_sum: 0.0,
                 pending: Vec::new(),
                 demo: false,
-                watched: false,
                 mode_steps: [0; Mode::ALL.len()],
             },
             obs: Obs {
@@ -191,8 +186,6 @@ impl Trainer {
     fn start_episode(&mut self) -> Result<()> {
         let seed = episode_seed(self.seed, self.episodes);
         let demo = is_demo(seed, self.cfg.demo);
-        let watched = !demo && is_watched(seed, self.cfg.dagger);
-        self.teacher = self.teacher_for(demo || watched)?;
         self.obs = self.env.reset(seed, None)?;
         let frames = match self.env.camera() {
             Some(cam) => [self.replay.push_frame(cam.input()); STACK],
@@ -207,10 +200,16 @@ impl Trainer {
             v_sum: 0.0,
             pending: Vec::new(),
             demo,
-            watched,
             mode_steps: [0; Mode::ALL.len()],
         };
+        self.teacher = self.teacher_for(demo || self.watched())?;
         Ok(())
+    }
+
+    /// Whether the teacher watches the running episode, labelling the learner's decisions
+    /// (`TrainConfig::dagger`; a demonstration is the teacher's own).
+    pub(super) fn watched(&self) -> bool {
+        !self.ep.demo && is_watched(self.ep.seed, self.cfg.dagger)
     }
 
     /// A fresh baseline for a demonstrated or watched episode.
@@ -236,7 +235,7 @@ impl Trainer {
     /// Re-runs the current episode's recorded actions (resume): the environment and its
     /// camera end exactly where they were; no frames are stored again.
     pub(super) fn replay_episode(&mut self) -> Result<()> {
-        self.teacher = self.teacher_for(self.ep.demo || self.ep.watched)?;
+        self.teacher = self.teacher_for(self.ep.demo || self.watched())?;
         self.obs = self.env.reset(self.ep.seed, None)?;
         for k in 0..self.ep.actions.len() {
             let a = self.ep.actions[k];
@@ -294,7 +293,8 @@ impl Trainer {
 
     /// One decision: act, store, maybe learn. Returns the journey when an episode ended.
     pub fn step_once(&mut self) -> Result<Option<Journey>> {
-        let expert = if self.ep.watched {
+        // A teacher outside a demonstration is a watching one.
+        let expert = if self.teacher.is_some() && !self.ep.demo {
             Some(self.demonstrate()? as u8)
         } else {
             None

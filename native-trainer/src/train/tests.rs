@@ -624,7 +624,7 @@ fn a_watching_teacher_labels_the_learners_own_decisions_and_resumes_exactly() {
     while first.step < 500 || first.ep.pending.is_empty() {
         first.step_once().unwrap();
     }
-    assert!(first.ep.watched && first.ep.pending.iter().all(|t| t.expert.is_some()));
+    assert!(first.watched() && first.ep.pending.iter().all(|t| t.expert.is_some()));
     let bytes = checkpoint::to_bytes(&first).unwrap();
     let mut resumed = checkpoint::from_bytes(&bytes, &dev).unwrap();
     finish(&mut resumed);
